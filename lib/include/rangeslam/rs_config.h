@@ -1,0 +1,171 @@
+/*
+ * rangeslam — configuration: every tunable parameter and every capacity of the core.
+ *
+ * The key table (rs_config_keys) is the one definition of the parameter schema: dotted names
+ * (Cartographer's where the meaning is the same), types, bounds, defaults and a one-line doc.
+ * The profile format, the YAML loader and the tuner's search spaces all use these names.
+ *
+ * A zero-initialised rs_config_t is not valid: start from rs_config_default().
+ */
+#ifndef RANGESLAM_RS_CONFIG_H
+#define RANGESLAM_RS_CONFIG_H
+
+#include "rs_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum rs_algorithm {
+    RS_ALGORITHM_GRAPH = 0,  /* submaps + pose graph with loop closure (default) */
+    RS_ALGORITHM_HECTOR = 1, /* multi-resolution Gauss-Newton scan-to-map, no loop closure */
+    RS_ALGORITHM_RBPF = 2    /* Rao-Blackwellized particle filter (GMapping-style) */
+} rs_algorithm_t;
+
+typedef struct rs_range_filter_config {
+    float min_range_m;             /* beams closer than this are dropped */
+    float max_range_m;             /* beams farther than this are dropped */
+    float voxel_filter_size_m;     /* 0 disables; one point kept per voxel (the first seen) */
+    float min_amplitude_lsb;       /* 0 disables; beams with amplitude below are dropped */
+    float flying_pixel_max_jump_m; /* 0 disables; mixed pixels between two surfaces are dropped */
+} rs_range_filter_config_t;
+
+typedef struct rs_motion_filter_config {
+    float max_time_s;     /* a scan is kept at least this often */
+    float max_distance_m; /* ... or after this much travel */
+    float max_angle_rad;  /* ... or after this much turn */
+} rs_motion_filter_config_t;
+
+typedef struct rs_submap_config {
+    float resolution_m;
+    uint32_t num_range_data;   /* scans inserted before a new submap starts */
+    uint32_t max_cells_side;   /* capacity: an active submap is at most this many cells square */
+    float hit_probability;
+    float miss_probability;
+    uint32_t max_submaps;          /* capacity of the finished-submap pool */
+    uint32_t finished_store_bytes; /* capacity of the cropped storage of finished submaps */
+} rs_submap_config_t;
+
+typedef struct rs_local_matcher_config {
+    float linear_search_window_m;  /* real-time correlative search, +-window */
+    float angular_search_window_rad;
+    float translation_delta_cost_weight;
+    float rotation_delta_cost_weight;
+    float occupied_space_weight;   /* Gauss-Newton refinement weights */
+    float translation_weight;
+    float rotation_weight;
+    uint32_t max_num_iterations;
+} rs_local_matcher_config_t;
+
+typedef struct rs_constraint_builder_config {
+    float sampling_ratio;           /* fraction of nodes searched against each nearby submap */
+    float max_constraint_distance_m;
+    float min_score;                /* branch-and-bound prunes below this */
+    float linear_search_window_m;   /* fast correlative (branch-and-bound) window */
+    float angular_search_window_rad;
+    uint32_t branch_and_bound_depth;
+    float loop_closure_translation_weight;
+    float loop_closure_rotation_weight;
+    uint32_t precomputation_cache_size; /* max-pooled grid stacks kept at once (LRU) */
+    float voxel_filter_size_m;           /* coarser point set for loop closure */
+} rs_constraint_builder_config_t;
+
+typedef struct rs_optimization_config {
+    uint32_t optimize_every_n_nodes; /* 0 disables global optimisation */
+    float huber_scale;
+    float local_slam_translation_weight;
+    float local_slam_rotation_weight;
+    float odometry_translation_weight;
+    float odometry_rotation_weight;
+    uint32_t max_num_iterations;
+    uint32_t max_num_final_iterations;
+} rs_optimization_config_t;
+
+typedef struct rs_hector_config {
+    float resolution_m;      /* finest level */
+    uint32_t map_size_cells; /* square map side at the finest level */
+    uint32_t levels;
+    float update_factor_free;
+    float update_factor_occupied;
+    float map_update_distance_m;
+    float map_update_angle_rad;
+} rs_hector_config_t;
+
+typedef struct rs_rbpf_config {
+    uint32_t particles;
+    float srr, srt, str, stt;
+    float linear_update_m;
+    float angular_update_rad;
+    float resample_threshold;
+    float sigma;
+    float lsigma;
+    float ogain;
+    uint32_t kernel_size;
+    float lstep;
+    float astep;
+    uint32_t iterations;
+    float resolution_m;
+    uint32_t map_size_cells;
+} rs_rbpf_config_t;
+
+typedef struct rs_config {
+    uint32_t algorithm; /* rs_algorithm_t */
+    uint32_t seed;
+    uint32_t max_beams; /* capacity: longest scan accepted */
+    uint32_t max_nodes; /* capacity: trajectory nodes kept */
+    uint32_t max_constraints;
+    rs_range_filter_config_t filter;
+    rs_motion_filter_config_t motion_filter;
+    rs_submap_config_t submaps;
+    rs_local_matcher_config_t local;
+    rs_constraint_builder_config_t constraint_builder;
+    rs_optimization_config_t optimization;
+    rs_hector_config_t hector;
+    rs_rbpf_config_t rbpf;
+} rs_config_t;
+
+/* FILLS *cfg with the documented defaults (see rs_config_keys). Never fails. */
+void rs_config_default(rs_config_t *cfg);
+
+/* Checks every field against its bounds and the cross-field rules (e.g. min_range < max_range).
+ * Returns RS_OK or RS_ERR_BAD_CONFIG; when bad_key is not NULL it receives the offending key's
+ * name (a static string). O(number of keys). */
+rs_status_t rs_config_validate(const rs_config_t *cfg, const char **bad_key);
+
+typedef enum rs_config_type {
+    RS_CONFIG_F32 = 0,
+    RS_CONFIG_U32 = 1
+} rs_config_type_t;
+
+/* One parameter of the schema. `id` is stable forever: the binary profile format uses it. */
+typedef struct rs_config_key {
+    uint16_t id;
+    const char *name;
+    rs_config_type_t type;
+    uint16_t offset; /* byte offset in rs_config_t */
+    double min_value;
+    double max_value;
+    double default_value;
+    const char *doc;
+} rs_config_key_t;
+
+/* The schema: a static table of *count entries, sorted by id. Never NULL. */
+const rs_config_key_t *rs_config_keys(uint32_t *count);
+
+/* Looks a key up by dotted name or id; NULL when unknown. */
+const rs_config_key_t *rs_config_find(const char *name);
+const rs_config_key_t *rs_config_find_id(uint16_t id);
+
+/* Sets one field from its value as a number. Returns RS_ERR_NOT_FOUND for an unknown key and
+ * RS_ERR_BAD_CONFIG (cfg untouched) for a value outside the key's bounds or a fraction given to
+ * an integer key. */
+rs_status_t rs_config_set(rs_config_t *cfg, const char *name, double value);
+
+/* Reads one field as a double; RS_ERR_NOT_FOUND for an unknown key. */
+rs_status_t rs_config_get(const rs_config_t *cfg, const char *name, double *value);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* RANGESLAM_RS_CONFIG_H */

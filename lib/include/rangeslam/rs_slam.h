@@ -1,0 +1,127 @@
+/*
+ * rangeslam — the SLAM instance: one arena in, poses and maps out.
+ *
+ * Life cycle:
+ *   size_t need = rs_slam_mem_required(&cfg);          // 0 when cfg is invalid
+ *   rs_slam_init(&slam, &cfg, arena, need);             // carves everything from the arena
+ *   for each scan: rs_slam_add_scan(slam, &scan, &odom, &result);
+ *   rs_slam_finish(slam);                               // final global optimisation
+ *   rs_slam_node(...), rs_slam_render_map(...)          // results
+ * The caller owns the arena and frees it when done; there is no deinit. Nothing is allocated
+ * after init, no clock is read, no global state is kept: the same input, config and seed give
+ * bit-identical results on the same platform and compiler.
+ *
+ * Not thread-safe: one instance is driven by one thread at a time. Distinct instances are
+ * independent.
+ */
+#ifndef RANGESLAM_RS_SLAM_H
+#define RANGESLAM_RS_SLAM_H
+
+#include "rs_config.h"
+#include "rs_types.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct rs_slam rs_slam_t;
+
+/* Counters of everything dropped or refused; never reset except by init. */
+typedef struct rs_slam_stats {
+    uint64_t scans_in;
+    uint64_t scans_rejected;        /* whole scans refused (bad stamp, no valid beam, too long) */
+    uint64_t scans_motion_filtered; /* accepted but not inserted (robot did not move enough) */
+    uint64_t beams_in;
+    uint64_t beams_invalid;         /* NaN, infinite, zero or negative range */
+    uint64_t beams_out_of_range;    /* outside [min_range, max_range] */
+    uint64_t beams_low_amplitude;
+    uint64_t beams_flying_pixel;
+    uint64_t beams_voxel_merged;
+    uint64_t points_outside_submap; /* points beyond an active submap's fixed extent */
+    uint32_t nodes;
+    uint32_t submaps;
+    uint32_t loop_closures;         /* accepted inter-submap constraints */
+    uint32_t loop_searches;         /* branch-and-bound searches run */
+    uint32_t optimizations;
+    uint32_t capacity_errors;       /* scans refused with RS_ERR_CAPACITY */
+    uint64_t arena_used_bytes;
+} rs_slam_stats_t;
+
+/* What happened to one scan. */
+typedef struct rs_scan_result {
+    uint32_t inserted;      /* 1 when the scan became a trajectory node, 0 when motion-filtered */
+    uint32_t node_index;    /* the node this scan is anchored to (itself when inserted) */
+    rs_pose2_t pose;        /* current estimate of the scan's pose in the map frame */
+    rs_pose2_t pose_in_node;/* the scan's pose relative to node_index (identity when inserted);
+                               node pose after optimisation composed with this gives the
+                               scan's final pose */
+    float match_score;      /* mean occupancy probability at the matched points, 0..1 */
+    uint32_t loop_closures_added;
+} rs_scan_result_t;
+
+/* Bytes the instance needs for cfg, including alignment slack; 0 when cfg is invalid.
+ * O(1). Deterministic: depends only on the capacities in cfg. */
+size_t rs_slam_mem_required(const rs_config_t *cfg);
+
+/* Builds an instance inside arena. BORROWS cfg (copied; may be freed after return). LENDS
+ * *out, which points into arena and stays valid until the caller reuses the arena.
+ * Returns RS_ERR_BAD_CONFIG for an invalid cfg, RS_ERR_NO_MEMORY when arena_bytes is below
+ * rs_slam_mem_required(cfg); in both cases *out is NULL and the arena holds nothing usable. */
+rs_status_t rs_slam_init(rs_slam_t **out, const rs_config_t *cfg, void *arena, size_t arena_bytes);
+
+/* Feeds one scan. BORROWS scan (and its arrays) and odom for the call only.
+ * odom: the odometry pose at scan->stamp_us in the odometry frame, or NULL when the robot has
+ * no odometry (the previous motion is then extrapolated at constant velocity).
+ * FILLS *result when not NULL. Returns 1 when the scan was inserted as a node, 0 when it was
+ * motion-filtered, or a negative error with the instance unchanged:
+ *   RS_ERR_TIME      stamp earlier than the previous scan's
+ *   RS_ERR_BAD_INPUT no usable beam after filtering, or more beams than capacity.max_beams
+ *   RS_ERR_CAPACITY  node, submap or constraint pool full (the map is frozen from then on)
+ * Cost: local matching O(window cells x beams) plus, every optimize_every_n_nodes nodes, one
+ * global optimisation (bounded by optimization_problem.max_num_iterations). */
+rs_status_t rs_slam_add_scan(rs_slam_t *slam, const rs_scan_t *scan, const rs_pose2_t *odom,
+                             rs_scan_result_t *result);
+
+/* Runs the remaining loop-closure searches and the final optimisation. Scans may still be
+ * added afterwards. Returns RS_OK or RS_ERR_DIVERGED (the poses before the call are kept). */
+rs_status_t rs_slam_finish(rs_slam_t *slam);
+
+/* FILLS *stats. */
+void rs_slam_get_stats(const rs_slam_t *slam, rs_slam_stats_t *stats);
+
+/* Latest pose estimate of the most recent scan, in the map frame. */
+rs_pose2_t rs_slam_current_pose(const rs_slam_t *slam);
+
+/* Number of trajectory nodes, and node i's stamp and current (optimised) pose.
+ * rs_slam_node returns RS_ERR_INVALID_ARG for i out of range. */
+uint32_t rs_slam_num_nodes(const rs_slam_t *slam);
+rs_status_t rs_slam_node(const rs_slam_t *slam, uint32_t i, uint64_t *stamp_us, rs_pose2_t *pose);
+
+/* A raster of the global map in the ROS map_server trinary convention: 0 occupied, 254 free,
+ * 205 unknown, row 0 at the top (largest y). The caller owns `cells` (width*height bytes)
+ * and `scratch` (width*height int16 cells, any content). origin_x_m/origin_y_m: the world
+ * position of the lower-left corner of the lower-left cell. */
+typedef struct rs_map_raster {
+    uint8_t *cells;
+    int16_t *scratch;
+    uint32_t width;
+    uint32_t height;
+    float resolution_m;
+    double origin_x_m;
+    double origin_y_m;
+} rs_map_raster_t;
+
+/* Bounds of everything mapped so far at `resolution_m`, plus a margin of `margin_cells`:
+ * FILLS width, height and origin of *raster (cells/scratch untouched). */
+rs_status_t rs_slam_map_bounds(const rs_slam_t *slam, float resolution_m, uint32_t margin_cells,
+                               rs_map_raster_t *raster);
+
+/* Renders all nodes' stored points at their optimised poses into raster (hits and misses,
+ * log-odds, thresholded). BORROWS raster's buffers for the call. O(nodes x points x ray). */
+rs_status_t rs_slam_render_map(const rs_slam_t *slam, rs_map_raster_t *raster);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* RANGESLAM_RS_SLAM_H */
