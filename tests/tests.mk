@@ -15,3 +15,5 @@ test-c: $(C_TESTS) ## run the CMocka tests only
 
 test-py: .venv/.stamp build ## run the pytest suites only
 	@$(PY) -m pytest -q tests/python $(PYTEST_ARGS)
+
+TEST_LDFLAGS_test_slam := -Wl,--wrap=malloc,--wrap=free,--wrap=calloc,--wrap=realloc

@@ -44,15 +44,37 @@ rs_status_t rs_grid_init(rs_grid_t *g, uint32_t width, uint32_t height, float re
     RS_VERIFY(g->cells != NULL, RS_ERR_NO_MEMORY);
     g->width = width;
     g->height = height;
+    g->pyramid_levels = 0;
     g->resolution_m = resolution_m;
     g->min_ix = g->min_iy = INT32_MAX;
     g->max_ix = g->max_iy = INT32_MIN;
     return RS_OK;
 }
 
+static size_t pyramid_cells(const rs_grid_t *g, uint32_t k)
+{
+    size_t w = (g->width + (1u << k) - 1u) >> k, h = (g->height + (1u << k) - 1u) >> k;
+    return w * h;
+}
+
+rs_status_t rs_grid_init_pyramid(rs_grid_t *g, uint32_t levels, rs_arena_t *arena)
+{
+    RS_VERIFY(levels <= RS_GRID_MAX_PYRAMID, RS_ERR_INVALID_ARG);
+    for (uint32_t k = 1; k <= levels; ++k) {
+        g->pyramid[k] = RS_ARENA_NEW(arena, uint16_t, pyramid_cells(g, k));
+        RS_VERIFY(g->pyramid[k] != NULL, RS_ERR_NO_MEMORY);
+        g->pyramid_width[k] = (g->width + (1u << k) - 1u) >> k;
+    }
+    g->pyramid_levels = levels;
+    return RS_OK;
+}
+
 void rs_grid_reset(rs_grid_t *g, double cx_m, double cy_m)
 {
     memset(g->cells, 0, sizeof(uint16_t) * (size_t)g->width * g->height);
+    for (uint32_t k = 1; k <= g->pyramid_levels; ++k) {
+        memset(g->pyramid[k], 0, sizeof(uint16_t) * pyramid_cells(g, k));
+    }
     g->origin_x_m = cx_m - 0.5 * g->width * g->resolution_m;
     g->origin_y_m = cy_m - 0.5 * g->height * g->resolution_m;
     g->min_ix = g->min_iy = INT32_MAX;
@@ -71,8 +93,14 @@ static inline void apply(rs_grid_t *g, const uint16_t *table, int32_t ix, int32_
         (*skipped)++;
         return;
     }
-    g->cells[idx] = table[v];
+    uint16_t nv = table[v];
+    g->cells[idx] = nv;
     touched[(*n_touched)++] = (uint32_t)idx;
+    nv &= 0x7FFFu;
+    for (uint32_t k = 1; k <= g->pyramid_levels; ++k) {
+        uint16_t *b = &g->pyramid[k][(size_t)((uint32_t)iy >> k) * g->pyramid_width[k] + ((uint32_t)ix >> k)];
+        if (*b < nv) *b = nv;
+    }
     if (ix < g->min_ix) g->min_ix = ix;
     if (iy < g->min_iy) g->min_iy = iy;
     if (ix > g->max_ix) g->max_ix = ix;

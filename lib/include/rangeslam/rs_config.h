@@ -42,8 +42,6 @@ typedef struct rs_submap_config {
     uint32_t max_cells_side;   /* capacity: an active submap is at most this many cells square */
     float hit_probability;
     float miss_probability;
-    uint32_t max_submaps;          /* capacity of the finished-submap pool */
-    uint32_t finished_store_bytes; /* capacity of the cropped storage of finished submaps */
 } rs_submap_config_t;
 
 typedef struct rs_local_matcher_config {
@@ -66,8 +64,10 @@ typedef struct rs_constraint_builder_config {
     uint32_t branch_and_bound_depth;
     float loop_closure_translation_weight;
     float loop_closure_rotation_weight;
-    uint32_t precomputation_cache_size; /* max-pooled grid stacks kept at once (LRU) */
     float voxel_filter_size_m;           /* coarser point set for loop closure */
+    uint32_t chain_half_length; /* nodes each side of a candidate rendered into its target */
+    uint32_t min_index_gap;     /* nodes this close in sequence are never candidates */
+    uint32_t grid_size_cells;   /* capacity: side of the rendered target grid */
 } rs_constraint_builder_config_t;
 
 typedef struct rs_optimization_config {
@@ -106,6 +106,7 @@ typedef struct rs_rbpf_config {
     uint32_t iterations;
     float resolution_m;
     uint32_t map_size_cells;
+    float minimum_score;   /* a particle keeps its odometry sample when the match scores lower */
 } rs_rbpf_config_t;
 
 typedef struct rs_config {
@@ -114,6 +115,7 @@ typedef struct rs_config {
     uint32_t max_beams; /* capacity: longest scan accepted */
     uint32_t max_nodes; /* capacity: trajectory nodes kept */
     uint32_t max_constraints;
+    uint32_t max_stored_points; /* capacity: filtered points kept for loop closure and rendering */
     rs_range_filter_config_t filter;
     rs_motion_filter_config_t motion_filter;
     rs_submap_config_t submaps;

@@ -82,8 +82,9 @@ rs_status_t rs_slam_init(rs_slam_t **out, const rs_config_t *cfg, void *arena, s
 rs_status_t rs_slam_add_scan(rs_slam_t *slam, const rs_scan_t *scan, const rs_pose2_t *odom,
                              rs_scan_result_t *result);
 
-/* Runs the remaining loop-closure searches and the final optimisation. Scans may still be
- * added afterwards. Returns RS_OK or RS_ERR_DIVERGED (the poses before the call are kept). */
+/* Ends the trajectory: finishes the active submaps, runs their loop-closure searches and the final
+ * optimisation (optimization_problem.max_num_final_iterations). Later rs_slam_add_scan calls
+ * return RS_ERR_STATE. Returns RS_OK or RS_ERR_DIVERGED (the poses before the call are kept). */
 rs_status_t rs_slam_finish(rs_slam_t *slam);
 
 /* FILLS *stats. */

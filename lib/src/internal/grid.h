@@ -35,8 +35,16 @@ typedef struct rs_prob_tables {
 rs_status_t rs_prob_tables_init(rs_prob_tables_t *t, float hit_probability, float miss_probability,
                                 rs_arena_t *arena);
 
+#define RS_GRID_MAX_PYRAMID 6
+
 typedef struct rs_grid {
     uint16_t *cells;     /* width * height, row-major, row 0 = lowest y */
+    /* Optional max pyramid: level k (1..pyramid_levels) holds, per aligned 2^k block, an upper
+     * bound of the cell values in it (raised on every update, never lowered until reset), so a
+     * search can bound a box of offsets without precomputation. */
+    uint16_t *pyramid[RS_GRID_MAX_PYRAMID + 1];
+    uint32_t pyramid_width[RS_GRID_MAX_PYRAMID + 1];
+    uint32_t pyramid_levels;
     uint32_t width;
     uint32_t height;
     float resolution_m;
@@ -48,6 +56,20 @@ typedef struct rs_grid {
 /* Reserves a width x height grid from the arena. */
 rs_status_t rs_grid_init(rs_grid_t *g, uint32_t width, uint32_t height, float resolution_m,
                          rs_arena_t *arena);
+
+/* Adds the max pyramid (levels 1..levels) to an initialised grid. */
+rs_status_t rs_grid_init_pyramid(rs_grid_t *g, uint32_t levels, rs_arena_t *arena);
+
+/* Upper bound of the cell values (0x7FFF-masked, 0 = unknown) in level-k block (bx, by). */
+static inline uint16_t rs_grid_block_max(const rs_grid_t *g, uint32_t k, int32_t bx, int32_t by)
+{
+    uint32_t w = g->pyramid_width[k];
+    uint32_t h = (g->height + (1u << k) - 1u) >> k;
+    if (bx < 0 || by < 0 || (uint32_t)bx >= w || (uint32_t)by >= h) {
+        return 0;
+    }
+    return g->pyramid[k][(size_t)by * w + (size_t)bx];
+}
 
 /* Empties g and centres it on (cx, cy). */
 void rs_grid_reset(rs_grid_t *g, double cx_m, double cy_m);

@@ -1,0 +1,62 @@
+/*
+ * rangeslam drivers — the sensor registry: every protocol parser and its emulator behind one
+ * small ops table, so tools, fuzzers and tests drive any sensor by name.
+ *
+ * Feeding contract (all parsers): feed() consumes bytes until a scan completes or the input
+ * ends. It FILLS *consumed with the bytes used and returns 1 when a scan is ready (read it with
+ * get_scan() before the next feed; feed the remaining bytes afterwards), 0 when every byte was
+ * consumed without completing a scan, RS_ERR_UNSUPPORTED for a unit the sensor does not take,
+ * RS_ERR_INVALID_ARG for NULL pointers. Bad bytes never fail a call: they are counted in the
+ * parser's stats and skipped. Cost: O(len) plus O(beams) per completed scan.
+ *
+ * OS-free; the state lives in caller memory of state_bytes (aligned for any type).
+ */
+#ifndef RSDRV_RS_SENSOR_H
+#define RSDRV_RS_SENSOR_H
+
+#include "rs_drv.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Receives each unit an emulator produces. BORROWS data for the call. Returns 0 or a negative
+ * error, which aborts the encode with that error. */
+typedef rs_status_t (*rs_emit_fn)(void *ctx, rs_unit_t unit, const uint8_t *data, size_t len);
+
+typedef struct rs_sensor_desc {
+    const char *name;        /* "ld06", "rplidar", "rplidar-express", ... */
+    const char *summary;     /* one line for --help */
+    rs_unit_t unit;          /* what its transport delivers */
+    uint32_t default_baud;   /* serial sensors; 0 otherwise */
+    const uint8_t *start_cmd;/* bytes to write after open (NULL: the sensor streams on its own) */
+    size_t start_cmd_len;
+    size_t state_bytes;      /* parser state */
+    size_t enc_state_bytes;  /* emulator state */
+    double line_bytes_per_s; /* the sensor's nominal data rate, for benchmarks */
+
+    /* FILLS the parser state with its defaults. */
+    void (*init)(void *state);
+    rs_status_t (*feed)(void *state, rs_unit_t unit, const uint8_t *data, size_t len,
+                        uint64_t stamp_us, size_t *consumed);
+    /* FILLS *scan, which BORROWS the parser's buffers until the next feed. */
+    void (*get_scan)(const void *state, rs_scan_t *scan);
+    const rs_parser_stats_t *(*stats)(const void *state);
+
+    /* Emulator: FILLS enc state; scan_hz is the rotation/frame rate to emulate. */
+    void (*enc_init)(void *enc, float scan_hz);
+    /* Turns one scan into the sensor's wire units (BORROWS scan). Returns 0 or emit's error. */
+    rs_status_t (*encode)(void *enc, const rs_scan_t *scan, rs_emit_fn emit, void *emit_ctx);
+} rs_sensor_desc_t;
+
+/* The registry, terminated by a NULL name. Static const data. */
+extern const rs_sensor_desc_t *const rs_sensors[];
+
+/* Looks a sensor up by name; NULL when unknown. O(number of sensors). */
+const rs_sensor_desc_t *rs_sensor_find(const char *name);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* RSDRV_RS_SENSOR_H */

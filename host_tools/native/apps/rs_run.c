@@ -1,0 +1,392 @@
+/*
+ * rs_run — runs the rangeslam core on a recorded log and writes the map, the trajectory and the
+ * figures. The `rangeslam run` command wraps this program (and turns a profile YAML into --set).
+ *
+ *   rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt] [--json FILE]
+ *          [--format auto|carmen|hokuyo] [--resolution M] [--repeat N] [--no-odom] [--quiet]
+ *   rs_run --list-keys
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "rangeslam/rs_config.h"
+#include "rangeslam/rs_slam.h"
+#include "rshost/log_reader.h"
+
+typedef struct loaded_scan {
+    rs_scan_t scan;
+    rs_pose2_t odom;
+    uint32_t has_odom;
+} loaded_scan_t;
+
+typedef struct options {
+    const char *log;
+    const char *map_out;
+    const char *traj_out;
+    const char *json_out;
+    rs_log_format_t format;
+    float resolution_m;
+    uint32_t repeat;
+    uint32_t no_odom;
+    uint32_t quiet;
+} options_t;
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt]\n"
+            "              [--json FILE] [--format auto|carmen|hokuyo] [--resolution M] [--repeat N]\n"
+            "              [--no-odom] [--quiet]\n"
+            "       rs_run --list-keys      print the parameter schema (id name type min max default doc)\n");
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int list_keys(void)
+{
+    uint32_t n = 0;
+    const rs_config_key_t *k = rs_config_keys(&n);
+    for (uint32_t i = 0; i < n; ++i) {
+        printf("%u\t%s\t%s\t%.17g\t%.17g\t%.17g\t%s\n", (unsigned)k[i].id, k[i].name,
+               k[i].type == RS_CONFIG_F32 ? "f32" : "u32", k[i].min_value, k[i].max_value,
+               k[i].default_value, k[i].doc);
+    }
+    return 0;
+}
+
+static int apply_set(rs_config_t *cfg, const char *arg)
+{
+    char key[160];
+    const char *eq = strchr(arg, '=');
+    if (eq == NULL || (size_t)(eq - arg) >= sizeof key) {
+        fprintf(stderr, "rs_run: --set expects KEY=VALUE, got '%s'\n", arg);
+        return -1;
+    }
+    memcpy(key, arg, (size_t)(eq - arg));
+    key[eq - arg] = '\0';
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(eq + 1, &end);
+    if (errno != 0 || end == eq + 1 || *end != '\0') {
+        fprintf(stderr, "rs_run: value of '%s' is not a number: '%s'\n", key, eq + 1);
+        return -1;
+    }
+    rs_status_t st = rs_config_set(cfg, key, v);
+    if (st == RS_ERR_NOT_FOUND) {
+        fprintf(stderr, "rs_run: unknown parameter '%s' (rs_run --list-keys lists them)\n", key);
+        return -1;
+    }
+    if (st != RS_OK) {
+        const rs_config_key_t *k = rs_config_find(key);
+        fprintf(stderr, "rs_run: %s = %s is outside [%g, %g]%s\n", key, eq + 1, k->min_value, k->max_value,
+                k->type == RS_CONFIG_U32 ? " or not an integer" : "");
+        return -1;
+    }
+    return 0;
+}
+
+/* Reads the whole log into memory so the timed loop measures the core alone. */
+static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out, uint32_t *count,
+                    rs_log_stats_t *stats)
+{
+    rs_log_options_t lo;
+    rs_log_options_default(&lo);
+    lo.format = o->format;
+    lo.max_beams = max_beams;
+    lo.quiet = o->quiet;
+    rs_log_t *log = NULL;
+    rs_log_error_t err;
+    rs_status_t st = rs_log_open(&log, o->log, &lo, &err);
+    if (st != RS_OK) {
+        fprintf(stderr, "rs_run: %s\n", err.message[0] ? err.message : rs_strerror(st));
+        return -1;
+    }
+    rs_log_get_stats(log, stats);
+    uint32_t cap = stats->scans, n = 0;
+    loaded_scan_t *scans = calloc(cap ? cap : 1, sizeof *scans);
+    if (scans == NULL) {
+        rs_log_close(log);
+        return -1;
+    }
+    rs_log_scan_t ls;
+    while ((st = rs_log_next(log, &ls)) == 1 && n < cap) {
+        loaded_scan_t *d = &scans[n];
+        d->scan = ls.scan;
+        size_t nb = ls.scan.num_beams;
+        float *r = malloc(sizeof(float) * (nb ? nb : 1));
+        uint16_t *a = ls.scan.amplitude_lsb ? malloc(sizeof(uint16_t) * (nb ? nb : 1)) : NULL;
+        if (r == NULL || (ls.scan.amplitude_lsb && a == NULL)) {
+            fprintf(stderr, "rs_run: out of memory\n");
+            rs_log_close(log);
+            return -1;
+        }
+        memcpy(r, ls.scan.range_m, sizeof(float) * nb);
+        if (a) memcpy(a, ls.scan.amplitude_lsb, sizeof(uint16_t) * nb);
+        d->scan.range_m = r;
+        d->scan.amplitude_lsb = a;
+        d->scan.angle_rad = NULL;
+        /* Odometry of the sensor: the core tracks the laser frame. */
+        rs_pose2_t off = ls.sensor_offset;
+        double c = cos(ls.odom.yaw_rad), s = sin(ls.odom.yaw_rad);
+        d->odom.x_m = ls.odom.x_m + c * off.x_m - s * off.y_m;
+        d->odom.y_m = ls.odom.y_m + s * off.x_m + c * off.y_m;
+        d->odom.yaw_rad = ls.odom.yaw_rad + off.yaw_rad;
+        d->has_odom = ls.has_odom && !o->no_odom;
+        ++n;
+    }
+    if (st < 0) {
+        fprintf(stderr, "rs_run: %s\n", rs_log_last_error(log));
+        rs_log_close(log);
+        return -1;
+    }
+    rs_log_close(log);
+    *out = scans;
+    *count = n;
+    return 0;
+}
+
+typedef struct run_output {
+    rs_slam_stats_t stats;
+    double seconds;
+    uint32_t errors;
+    uint32_t first_error_scan;
+    rs_status_t first_error;
+} run_output_t;
+
+static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loaded_scan_t *scans, uint32_t n,
+                    rs_scan_result_t *results, rs_status_t *status, rs_slam_t **out_slam, run_output_t *ro)
+{
+    rs_slam_t *slam = NULL;
+    rs_status_t st = rs_slam_init(&slam, cfg, arena, bytes);
+    if (st != RS_OK) {
+        fprintf(stderr, "rs_run: init failed: %s\n", rs_strerror(st));
+        return -1;
+    }
+    memset(ro, 0, sizeof *ro);
+    double t0 = now_s();
+    for (uint32_t i = 0; i < n; ++i) {
+        status[i] = rs_slam_add_scan(slam, &scans[i].scan, scans[i].has_odom ? &scans[i].odom : NULL, &results[i]);
+        if (status[i] < 0) {
+            if (ro->errors++ == 0) {
+                ro->first_error = status[i];
+                ro->first_error_scan = i;
+            }
+        }
+    }
+    st = rs_slam_finish(slam);
+    ro->seconds = now_s() - t0;
+    if (st != RS_OK) {
+        fprintf(stderr, "rs_run: final optimisation failed: %s\n", rs_strerror(st));
+    }
+    rs_slam_get_stats(slam, &ro->stats);
+    *out_slam = slam;
+    return 0;
+}
+
+static int write_map(const rs_slam_t *slam, const char *pgm_path, float res)
+{
+    rs_map_raster_t r;
+    memset(&r, 0, sizeof r);
+    rs_status_t st = rs_slam_map_bounds(slam, res, 10, &r);
+    if (st != RS_OK) {
+        fprintf(stderr, "rs_run: no map to write: %s\n", rs_strerror(st));
+        return -1;
+    }
+    r.cells = malloc((size_t)r.width * r.height);
+    r.scratch = malloc(sizeof(int16_t) * (size_t)r.width * r.height);
+    if (r.cells == NULL || r.scratch == NULL) {
+        fprintf(stderr, "rs_run: map of %ux%u cells does not fit in memory\n", r.width, r.height);
+        return -1;
+    }
+    rs_slam_render_map(slam, &r);
+    FILE *f = fopen(pgm_path, "wb");
+    if (f == NULL) {
+        fprintf(stderr, "rs_run: cannot write %s: %s\n", pgm_path, strerror(errno));
+        return -1;
+    }
+    fprintf(f, "P5\n# rangeslam map\n%u %u\n255\n", r.width, r.height);
+    fwrite(r.cells, 1, (size_t)r.width * r.height, f);
+    fclose(f);
+    /* YAML beside it, same stem. */
+    char yaml[4096];
+    const char *dot = strrchr(pgm_path, '.');
+    size_t stem = dot && strchr(dot, '/') == NULL ? (size_t)(dot - pgm_path) : strlen(pgm_path);
+    if (stem + 6 >= sizeof yaml) return -1;
+    memcpy(yaml, pgm_path, stem);
+    strcpy(yaml + stem, ".yaml");
+    const char *base = strrchr(pgm_path, '/');
+    base = base ? base + 1 : pgm_path;
+    f = fopen(yaml, "w");
+    if (f == NULL) {
+        fprintf(stderr, "rs_run: cannot write %s: %s\n", yaml, strerror(errno));
+        return -1;
+    }
+    fprintf(f, "image: %s\nresolution: %.6f\norigin: [%.6f, %.6f, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+            base, (double)res, r.origin_x_m, r.origin_y_m);
+    fclose(f);
+    free(r.cells);
+    free(r.scratch);
+    return 0;
+}
+
+static int write_trajectory(const rs_slam_t *slam, const char *path, const loaded_scan_t *scans,
+                            const rs_scan_result_t *results, const rs_status_t *status, uint32_t n)
+{
+    FILE *f = fopen(path, "w");
+    if (f == NULL) {
+        fprintf(stderr, "rs_run: cannot write %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    for (uint32_t i = 0; i < n; ++i) {
+        if (status[i] < 0) continue; /* refused scans have no pose */
+        rs_pose2_t node;
+        rs_slam_node(slam, results[i].node_index, NULL, &node);
+        rs_pose2_t d = results[i].pose_in_node;
+        double c = cos(node.yaw_rad), s = sin(node.yaw_rad);
+        double yaw = atan2(sin(node.yaw_rad + d.yaw_rad), cos(node.yaw_rad + d.yaw_rad));
+        fprintf(f, "%.6f %.6f %.6f %.6f\n", (double)scans[i].scan.stamp_us * 1e-6, node.x_m + c * d.x_m - s * d.y_m,
+                node.y_m + s * d.x_m + c * d.y_m, yaw);
+    }
+    fclose(f);
+    return 0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+int main(int argc, char **argv)
+{
+    options_t o;
+    memset(&o, 0, sizeof o);
+    o.repeat = 1;
+    rs_config_t cfg;
+    rs_config_default(&cfg);
+    for (int i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--list-keys")) return list_keys();
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            usage(stdout);
+            return 0;
+        }
+        if (!strcmp(a, "--no-odom")) { o.no_odom = 1; continue; }
+        if (!strcmp(a, "--quiet")) { o.quiet = 1; continue; }
+        if (v == NULL) {
+            fprintf(stderr, "rs_run: %s needs a value\n", a);
+            return 2;
+        }
+        ++i;
+        if (!strcmp(a, "--log")) o.log = v;
+        else if (!strcmp(a, "--map-out")) o.map_out = v;
+        else if (!strcmp(a, "--traj-out")) o.traj_out = v;
+        else if (!strcmp(a, "--json")) o.json_out = v;
+        else if (!strcmp(a, "--resolution")) o.resolution_m = strtof(v, NULL);
+        else if (!strcmp(a, "--repeat")) o.repeat = (uint32_t)strtoul(v, NULL, 10);
+        else if (!strcmp(a, "--set")) {
+            if (apply_set(&cfg, v) != 0) return 2;
+        } else if (!strcmp(a, "--format")) {
+            if (!strcmp(v, "auto")) o.format = RS_LOG_FORMAT_AUTO;
+            else if (!strcmp(v, "carmen")) o.format = RS_LOG_FORMAT_CARMEN;
+            else if (!strcmp(v, "hokuyo")) o.format = RS_LOG_FORMAT_HOKUYO;
+            else {
+                fprintf(stderr, "rs_run: unknown --format '%s' (auto, carmen, hokuyo)\n", v);
+                return 2;
+            }
+        } else {
+            fprintf(stderr, "rs_run: unknown option %s\n", a);
+            usage(stderr);
+            return 2;
+        }
+    }
+    if (o.log == NULL) {
+        usage(stderr);
+        return 2;
+    }
+    if (o.repeat == 0) o.repeat = 1;
+    const char *bad = NULL;
+    if (rs_config_validate(&cfg, &bad) != RS_OK) {
+        fprintf(stderr, "rs_run: invalid configuration at '%s'\n", bad ? bad : "?");
+        return 2;
+    }
+    if (o.resolution_m <= 0.0f) o.resolution_m = cfg.submaps.resolution_m;
+
+    loaded_scan_t *scans = NULL;
+    uint32_t n = 0;
+    rs_log_stats_t ls;
+    if (load_log(&o, cfg.max_beams, &scans, &n, &ls) != 0) return 1;
+
+    size_t bytes = rs_slam_mem_required(&cfg);
+    void *arena = malloc(bytes);
+    rs_scan_result_t *results = calloc(n ? n : 1, sizeof *results);
+    rs_status_t *status = calloc(n ? n : 1, sizeof *status);
+    double *times = calloc(o.repeat, sizeof *times);
+    if (arena == NULL || results == NULL || status == NULL || times == NULL) {
+        fprintf(stderr, "rs_run: cannot allocate the %zu-byte arena\n", bytes);
+        return 1;
+    }
+    rs_slam_t *slam = NULL;
+    run_output_t ro;
+    for (uint32_t r = 0; r < o.repeat; ++r) {
+        if (run_once(&cfg, arena, bytes, scans, n, results, status, &slam, &ro) != 0) return 1;
+        times[r] = ro.seconds;
+    }
+    qsort(times, o.repeat, sizeof *times, cmp_double);
+    double median = times[o.repeat / 2];
+    if (ro.errors > 0 && !o.quiet) {
+        fprintf(stderr, "rs_run: %u scan(s) refused; first at scan %u: %s\n", ro.errors, ro.first_error_scan,
+                rs_strerror(ro.first_error));
+    }
+    int rc = 0;
+    if (o.map_out && write_map(slam, o.map_out, o.resolution_m) != 0) rc = 1;
+    if (o.traj_out && write_trajectory(slam, o.traj_out, scans, results, status, n) != 0) rc = 1;
+    const rs_slam_stats_t *s = &ro.stats;
+    double sps = median > 0 ? (double)n / median : 0.0;
+    if (!o.quiet) {
+        printf("scans          %u (refused %u, motion-filtered %llu)\n", n, ro.errors,
+               (unsigned long long)s->scans_motion_filtered);
+        printf("nodes          %u\nsubmaps        %u\nloop closures  %u (searches %u)\noptimizations  %u\n",
+               s->nodes, s->submaps, s->loop_closures, s->loop_searches, s->optimizations);
+        printf("beams dropped  invalid %llu, range %llu, amplitude %llu, flying %llu, voxel %llu\n",
+               (unsigned long long)s->beams_invalid, (unsigned long long)s->beams_out_of_range,
+               (unsigned long long)s->beams_low_amplitude, (unsigned long long)s->beams_flying_pixel,
+               (unsigned long long)s->beams_voxel_merged);
+        printf("wall time      %.3f s (median of %u)\nscans/s        %.1f\narena bytes    %zu (used %llu)\n", median,
+               o.repeat, sps, bytes, (unsigned long long)s->arena_used_bytes);
+    }
+    if (o.json_out) {
+        FILE *f = fopen(o.json_out, "w");
+        if (f == NULL) {
+            fprintf(stderr, "rs_run: cannot write %s\n", o.json_out);
+            return 1;
+        }
+        fprintf(f,
+                "{\"scans\": %u, \"refused\": %u, \"motion_filtered\": %llu, \"nodes\": %u, \"submaps\": %u, "
+                "\"loop_closures\": %u, \"loop_searches\": %u, \"optimizations\": %u, \"wall_time_s\": %.6f, "
+                "\"wall_times_s\": [",
+                n, ro.errors, (unsigned long long)s->scans_motion_filtered, s->nodes, s->submaps, s->loop_closures,
+                s->loop_searches, s->optimizations, median);
+        for (uint32_t r = 0; r < o.repeat; ++r) fprintf(f, "%s%.6f", r ? ", " : "", times[r]);
+        fprintf(f,
+                "], \"scans_per_s\": %.3f, \"arena_bytes\": %zu, \"beams_in\": %llu, \"beams_invalid\": %llu, "
+                "\"beams_out_of_range\": %llu, \"beams_low_amplitude\": %llu, \"beams_flying_pixel\": %llu, "
+                "\"capacity_errors\": %u, \"time_policy\": \"%s\", \"scans_without_odom\": %u}\n",
+                sps, bytes, (unsigned long long)s->beams_in, (unsigned long long)s->beams_invalid,
+                (unsigned long long)s->beams_out_of_range, (unsigned long long)s->beams_low_amplitude,
+                (unsigned long long)s->beams_flying_pixel, s->capacity_errors,
+                ls.time_policy == RS_LOG_TIME_STAMPS ? "stamps" : "line_order", ls.scans_without_odom);
+        fclose(f);
+    }
+    return rc;
+}

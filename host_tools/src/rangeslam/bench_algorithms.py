@@ -1,0 +1,283 @@
+"""The three front-ends (graph, hector, rbpf) side by side on the shared Radish logs and simulated worlds.
+
+For every algorithm x dataset: wall time, scans/s, arena bytes, trajectory error (ATE against the
+log's reference poses, `rangeslam eval-traj`), map error on simulated worlds (Chamfer against the
+walls-only ground truth, `rangeslam eval`) and map sharpness (mean wall thickness: twice the
+occupied area over the occupied perimeter). Then the growth of time and memory with the map size,
+and a sweep of each algorithm's update threshold, with plots. Every run is the core via rs_run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .errors import InputError, RangeslamError
+from .native import shared_data
+from .slam_runner import run_slam
+
+ALGORITHMS = {"graph": 0, "hector": 1, "rbpf": 2}
+RADISH = ("intel", "aces", "csail", "freiburg-079", "seattle")
+SIM = (("sim-lidar", "lidar"), ("sim-itof", "itof"))
+SIM_WORLD = "procedural:apartment:1"
+
+# Maps large enough for the biggest Radish log (the robot goes up to 50 m from its start).
+BASE_PARAMS: dict[str, dict[str, float]] = {
+    "graph": {},
+    "hector": {"hector.map_size": 4096},
+    "rbpf": {"rbpf.map_size": 2400},
+}
+SIZE_SWEEP: dict[str, tuple[str, tuple[float, ...]]] = {
+    "graph": ("submaps.max_cells_side", (256, 512, 1024)),
+    "hector": ("hector.map_size", (1024, 2048, 4096)),
+    "rbpf": ("rbpf.map_size", (800, 1600, 2400)),
+}
+THRESHOLD_SWEEP: dict[str, tuple[str, tuple[float, ...]]] = {
+    "graph": ("motion_filter.max_distance_meters", (0.05, 0.1, 0.2, 0.4)),
+    "hector": ("hector.map_update_distance_thresh", (0.1, 0.2, 0.4, 0.8)),
+    "rbpf": ("rbpf.linearUpdate", (0.25, 0.5, 1.0, 2.0)),
+}
+
+EPILOG = """examples:
+  python -m rangeslam.bench_algorithms --out build/bench/algorithms
+  python -m rangeslam.bench_algorithms --out /tmp/b --quick            intel + the simulated LiDAR only
+  python -m rangeslam.bench_algorithms --out /tmp/b --algorithms hector,rbpf --no-sweeps
+Radish logs come from $RANGESLAM_SHARED_DATA/radish (skipped with a note when absent); simulated
+logs are made by `rangeslam sim` in OUT/sim. Writes OUT/results.json, OUT/table.txt and the plots
+OUT/size_growth.png and OUT/threshold_sweep.png.
+"""
+
+
+@dataclass
+class Row:
+    """One run: an algorithm on a dataset with a few parameters changed."""
+
+    algorithm: str
+    dataset: str
+    params: dict[str, float]
+    wall_time_s: float | None = None
+    scans_per_s: float | None = None
+    arena_bytes: int | None = None
+    nodes: int | None = None
+    ate_rmse_m: float | None = None
+    ate_max_m: float | None = None
+    odom_ate_rmse_m: float | None = None
+    chamfer_mean_m: float | None = None
+    wall_thickness_m: float | None = None
+    error: str | None = None
+
+
+def read_pgm(path: Path) -> np.ndarray:
+    """A binary (P5) 8-bit PGM as a 2D array."""
+    data = path.read_bytes()
+    parts: list[bytes] = []
+    pos = 0
+    while len(parts) < 4:
+        while data[pos:pos + 1].isspace():
+            pos += 1
+        if data[pos:pos + 1] == b"#":
+            pos = data.index(b"\n", pos) + 1
+            continue
+        end = pos
+        while not data[end:end + 1].isspace():
+            end += 1
+        parts.append(data[pos:end])
+        pos = end
+    if parts[0] != b"P5" or int(parts[3]) > 255:
+        raise InputError(f"{path}: not an 8-bit binary PGM")
+    w, h = int(parts[1]), int(parts[2])
+    return np.frombuffer(data[pos + 1:pos + 1 + w * h], dtype=np.uint8).reshape(h, w)
+
+
+def wall_thickness_m(cells: np.ndarray, resolution_m: float) -> float | None:
+    """Mean thickness of the occupied structure: 2 x area / perimeter (a thin wall of length L and
+    thickness t has area tL and perimeter about 2L). Sharper maps give thinner walls."""
+    occ = cells == 0
+    area = int(occ.sum())
+    if area == 0:
+        return None
+    p = np.pad(occ, 1)
+    perimeter = int((p[1:, :] != p[:-1, :]).sum() + (p[:, 1:] != p[:, :-1]).sum())
+    return 2.0 * area * resolution_m / perimeter
+
+
+def map_resolution(yaml_path: Path) -> float:
+    for line in yaml_path.read_text().splitlines():
+        if line.strip().startswith("resolution:"):
+            return float(line.split(":", 1)[1])
+    raise InputError(f"{yaml_path}: no resolution")
+
+
+def cli(*args: str) -> None:
+    """Runs one rangeslam subcommand in this interpreter's environment; raises on failure."""
+    proc = subprocess.run([sys.executable, "-m", "rangeslam.cli", *args], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RangeslamError(f"rangeslam {args[0]} failed: {proc.stderr.strip()[-400:]}")
+
+
+def datasets(out: Path, quick: bool) -> tuple[list[tuple[str, Path, Path | None]], list[str]]:
+    """(name, log, ground-truth map YAML or None) for every available dataset, and notes."""
+    notes: list[str] = []
+    found: list[tuple[str, Path, Path | None]] = []
+    radish = shared_data() / "radish"
+    for name in RADISH[:1] if quick else RADISH:
+        log = radish / f"{name}-noisy.log.gz"
+        if log.is_file():
+            found.append((name, log, None))
+        else:
+            notes.append(f"skipped {name}: {log} not found (set RANGESLAM_SHARED_DATA)")
+    for name, sensor in SIM[:1] if quick else SIM:
+        sim_dir = out / "sim" / name
+        if not (sim_dir / "log.carmen").is_file():
+            try:
+                cli("sim", "--world", SIM_WORLD, "--sensor", sensor, "--out", str(sim_dir), "--seed", "1", "--quiet")
+            except RangeslamError as exc:
+                notes.append(f"skipped {name}: {exc}")
+                continue
+        found.append((name, sim_dir / "log.carmen", sim_dir / "gt_walls.yaml"))
+    return found, notes
+
+
+def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: dict[str, float],
+            work: Path) -> Row:
+    row = Row(algorithm, dataset, dict(params))
+    tag = f"{algorithm}_{dataset}" + "".join(f"_{k.split('.')[-1]}{v:g}" for k, v in sorted(params.items()))
+    pgm, traj = work / f"{tag}.pgm", work / f"{tag}.txt"
+    merged = {**BASE_PARAMS[algorithm], **params}
+    try:
+        res = run_slam(log, map_out=pgm, traj_out=traj, params=merged, algorithm=ALGORITHMS[algorithm])
+        fig = res.figures
+        row.wall_time_s, row.scans_per_s = fig.get("wall_time_s"), fig.get("scans_per_s")
+        row.arena_bytes, row.nodes = fig.get("arena_bytes"), fig.get("nodes")
+        with tempfile.TemporaryDirectory() as tmp:
+            j = Path(tmp) / "traj.json"
+            cli("eval-traj", "--traj", str(traj), "--ref", str(log), "--json", str(j))
+            doc = json.loads(j.read_text())
+            row.ate_rmse_m = doc["slam"]["ate"]["rmse_m"]
+            row.ate_max_m = doc["slam"]["ate"]["max_m"]
+            row.odom_ate_rmse_m = doc["odometry"]["ate"]["rmse_m"]
+            if gt is not None:
+                e = Path(tmp) / "map.json"
+                cli("eval", "--map", str(pgm.with_suffix(".yaml")), "--gt", str(gt), "--json", str(e))
+                row.chamfer_mean_m = json.loads(e.read_text())["chamfer_mean_m"]
+        row.wall_thickness_m = wall_thickness_m(read_pgm(pgm), map_resolution(pgm.with_suffix(".yaml")))
+    except (RangeslamError, OSError, KeyError, ValueError) as exc:
+        row.error = str(exc)[-300:]
+    return row
+
+
+def fmt(v: float | None, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def table(rows: list[Row], with_params: bool = False) -> str:
+    head = (f"{'algorithm':<8} {'dataset':<13} " + (f"{'parameter':<40} " if with_params else "") + f"{'wall s':>8} {'scans/s':>8} {'arena MB':>9} {'nodes':>6} "
+            f"{'ATE m':>7} {'max m':>7} {'odom m':>7} {'chamfer m':>9} {'wall m':>7}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        par = " ".join(f"{k}={v:g}" for k, v in sorted(r.params.items()))
+        lines.append(f"{r.algorithm:<8} {r.dataset:<13} " + (f"{par:<40} " if with_params else "")
+                     + f"{fmt(r.wall_time_s, '8.2f')} {fmt(r.scans_per_s, '8.1f')} "
+                     f"{fmt(r.arena_bytes and r.arena_bytes / 1e6, '9.1f')} {fmt(r.nodes, '6d')} "
+                     f"{fmt(r.ate_rmse_m, '7.3f')} {fmt(r.ate_max_m, '7.3f')} {fmt(r.odom_ate_rmse_m, '7.3f')} "
+                     f"{fmt(r.chamfer_mean_m, '9.4f')} {fmt(r.wall_thickness_m, '7.3f')}"
+                     + (f"  ERROR {r.error}" if r.error else ""))
+    return "\n".join(lines)
+
+
+def plot_sweeps(rows: list[Row], sweeps: dict[str, tuple[str, tuple[float, ...]]], metrics: tuple[str, str],
+                path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    algs = [a for a in sweeps if any(r.algorithm == a for r in rows)]
+    fig, axes = plt.subplots(2, len(algs), figsize=(4.2 * len(algs), 6.5), squeeze=False)
+    for col, alg in enumerate(algs):
+        key = sweeps[alg][0]
+        mine = [r for r in rows if r.algorithm == alg and key in r.params]
+        for row_i, metric in enumerate(metrics):
+            ax = axes[row_i][col]
+            xs = [r.params[key] for r in mine if getattr(r, metric) is not None]
+            ys = [getattr(r, metric) for r in mine if getattr(r, metric) is not None]
+            if metric == "arena_bytes":
+                ys = [y / 1e6 for y in ys]
+            ax.plot(xs, ys, "o-")
+            ax.set_xscale("log")
+            ax.set_xlabel(key)
+            ax.set_ylabel({"ate_rmse_m": "ATE rmse (m)", "wall_time_s": "wall time (s)",
+                           "arena_bytes": "arena (MB)"}[metric])
+            ax.grid(True, alpha=0.3)
+            if row_i == 0:
+                ax.set_title(f"{alg} ({mine[0].dataset if mine else '-'})")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m rangeslam.bench_algorithms", description=__doc__,
+                                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--algorithms", default="graph,hector,rbpf", help="comma-separated subset")
+    parser.add_argument("--quick", action="store_true", help="intel and the simulated LiDAR only")
+    parser.add_argument("--no-sweeps", action="store_true", help="only the algorithm x dataset table")
+    args = parser.parse_args(argv)
+    algs = [a.strip() for a in args.algorithms.split(",") if a.strip()]
+    unknown = [a for a in algs if a not in ALGORITHMS]
+    try:
+        if unknown:
+            raise InputError(f"unknown algorithm(s) {', '.join(unknown)}; choose from {', '.join(ALGORITHMS)}")
+        args.out.mkdir(parents=True, exist_ok=True)
+        work = args.out / "runs"
+        work.mkdir(exist_ok=True)
+        found, notes = datasets(args.out, args.quick)
+        if not found:
+            raise InputError("no dataset available: " + "; ".join(notes))
+        jobs: list[tuple[str, str, Path, Path | None, dict[str, float]]] = [
+            (a, name, log, gt, {}) for a in algs for name, log, gt in found]
+        # Sweeps, one knob at a time, on the first simulated log (dense scans: every threshold
+        # matters there; Radish scans are about 1 m apart), else on the first dataset.
+        name0, log0, gt0 = next((d for d in found if d[2] is not None), found[0])
+        if not args.no_sweeps:
+            for sweeps in (SIZE_SWEEP, THRESHOLD_SWEEP):
+                for a in algs:
+                    key, values = sweeps[a]
+                    jobs += [(a, name0, log0, gt0, {key: v}) for v in values]
+        rows: list[Row] = []
+        for a, name, log, gt, params in tqdm(jobs, desc="bench-algorithms", unit="run"):
+            rows.append(run_one(a, name, log, gt, params, work))
+    except RangeslamError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    main_rows = [r for r in rows if not r.params]
+    text = table(main_rows)
+    if not args.no_sweeps:
+        text += "\n\nmap size and update threshold sweeps on " + name0 + ":\n"
+        text += table([r for r in rows if r.params], with_params=True)
+        plot_sweeps([r for r in rows if any(k == SIZE_SWEEP[r.algorithm][0] for k in r.params)], SIZE_SWEEP,
+                    ("wall_time_s", "arena_bytes"), args.out / "size_growth.png",
+                    f"time and memory against map size ({name0})")
+        plot_sweeps([r for r in rows if any(k == THRESHOLD_SWEEP[r.algorithm][0] for k in r.params)],
+                    THRESHOLD_SWEEP, ("ate_rmse_m", "wall_time_s"), args.out / "threshold_sweep.png",
+                    f"update thresholds ({name0})")
+    for n in notes:
+        text += f"\nnote: {n}"
+    print(text)
+    (args.out / "table.txt").write_text(text + "\n")
+    (args.out / "results.json").write_text(json.dumps([asdict(r) for r in rows], indent=2) + "\n")
+    return 1 if any(r.error for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

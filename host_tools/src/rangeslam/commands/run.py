@@ -1,0 +1,66 @@
+"""`rangeslam run`: map a log with the core."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import InputError
+from ..parameters import ALGORITHMS, load_parameters, normalise
+from ..slam_runner import run_slam
+
+EPILOG = """examples:
+  rangeslam run --log intel.log.gz --map-out out/intel.pgm --traj-out out/intel.txt
+  rangeslam run --log sim/log.carmen --profile tuned.yaml --map-out out/map.pgm
+  rangeslam run --log exp1.dat --format hokuyo --set max_range=4 --map-out out/exp1.pgm
+
+LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz) or a Hokuyo rover log. MAP.pgm gets a
+MAP.yaml beside it (ROS map_server). TRAJ has one `stamp x y theta` line per scan.
+`rs_run --list-keys` (in build/bin) lists every parameter with its bounds and default.
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run SLAM on a log, write the map and trajectory",
+                       description="Run the rangeslam core on a recorded log.", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--log", required=True, help="CARMEN log (plain or .gz) or Hokuyo rover log")
+    p.add_argument("--profile", help="parameter profile YAML")
+    p.add_argument("--algorithm", choices=sorted(ALGORITHMS), help="front-end (default: the profile's, else graph)")
+    p.add_argument("--map-out", required=True, help="map PGM path (a YAML is written beside it)")
+    p.add_argument("--traj-out", help="trajectory output, one `stamp x y theta` line per scan")
+    p.add_argument("--seed", type=int, help="seed of the core's PRNG")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one parameter")
+    p.add_argument("--format", default="auto", choices=["auto", "carmen", "hokuyo"], help="log format")
+    p.add_argument("--resolution", type=float, help="map resolution in metres (default: the submaps')")
+    p.add_argument("--repeat", type=int, default=1, help="run N times and report the median time")
+    p.add_argument("--no-odom", action="store_true", help="ignore the log's odometry")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not Path(args.log).is_file():
+        raise InputError(f"log {args.log} does not exist")
+    params = load_parameters(args.profile) if args.profile else {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise InputError(f"--set expects KEY=VALUE, got {item!r}")
+        try:
+            params.update(normalise({key: float(value)}))
+        except ValueError as exc:
+            raise InputError(f"--set {key}: {value!r} is not a number") from exc
+    Path(args.map_out).parent.mkdir(parents=True, exist_ok=True)
+    if args.traj_out:
+        Path(args.traj_out).parent.mkdir(parents=True, exist_ok=True)
+    algorithm = ALGORITHMS[args.algorithm] if args.algorithm else None
+    result = run_slam(args.log, map_out=args.map_out, traj_out=args.traj_out, params=params, seed=args.seed,
+                      algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
+                      no_odom=args.no_odom, quiet=False)
+    print(result.stdout, end="")
+    if result.stderr:
+        print(result.stderr, end="")
+    print(f"map            {result.map_pgm} (+ {result.map_yaml.name})" if result.map_yaml else "")
+    if result.trajectory:
+        print(f"trajectory     {result.trajectory}")
+    return 0

@@ -1,0 +1,111 @@
+"""push-profile / get-profile: send a YAML profile to a device over the profile link, or read back
+the one it runs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..errors import RangeslamError
+from . import format as pformat
+from .link import LinkClient, NackError, push
+from .transports import open_link
+
+LINK_HELP = ("link URL: serial:///dev/ttyUSB0?baud=115200, can://can0 (python-can; ?interface=virtual), "
+             "usb://VID:PID, loop://")
+
+PUSH_EPILOG = """examples:
+  push-profile --link serial:///dev/ttyUSB0?baud=115200 tuned.yaml
+  push-profile --link can://can0 --verify tuned.yaml
+  push-profile --link usb://1209:0001 --seq 12 tuned.yaml
+The sequence number is the device's running one + 1 unless --seq or the file's `sequence` sets it.
+Every refusal names its reason (WRONG_SENSOR, BAD_VALUE with the parameter, STALE, NO_MEMORY, ...).
+"""
+
+GET_EPILOG = """examples:
+  get-profile --link serial:///dev/ttyUSB0?baud=115200            YAML on stdout
+  get-profile --link can://can0 --out running.yaml --info
+"""
+
+
+def _link_args(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--link", required=True, help=LINK_HELP)
+    ap.add_argument("--timeout", type=float, default=0.3, help="seconds to wait for each answer (default 0.3)")
+    ap.add_argument("--retries", type=int, default=8, help="resends of an unanswered request (default 8)")
+    ap.add_argument("-v", "--verbose", action="store_true", help="report resends on stderr")
+
+
+def _client(args: argparse.Namespace):
+    ch = open_link(args.link)
+    log = (lambda m: print(f"  {m}", file=sys.stderr)) if args.verbose else None
+    return ch, LinkClient(ch, timeout_s=args.timeout, retries=args.retries, log=log)
+
+
+def main_push(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="push-profile", description="Send a parameter profile to a device.",
+                                 epilog=PUSH_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _link_args(ap)
+    ap.add_argument("profile", help="PROFILE.yaml (format: rangeslam-profile/1)")
+    ap.add_argument("--seq", type=int, help="sequence number to give the profile")
+    ap.add_argument("--verify", action="store_true", help="read the profile back and compare bytes")
+    ap.add_argument("--json", action="store_true", help="print the result as JSON")
+    args = ap.parse_args(argv)
+    try:
+        prof = pformat.load_yaml(args.profile)
+        if args.seq is not None:
+            prof.seq = args.seq
+        ch, client = _client(args)
+        try:
+            seq, stored = push(client, prof, verify=args.verify)
+            info = client.info()
+        finally:
+            ch.close()
+    except NackError as exc:
+        print(f"push-profile: {exc}", file=sys.stderr)
+        return 3
+    except RangeslamError as exc:
+        print(f"push-profile: error: {exc}", file=sys.stderr)
+        return 1
+    result = {"sequence": seq, "stored": stored, "running_seq": info.running_seq, "resends": client.resends,
+              "verified": bool(args.verify)}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        what = "stored and scheduled" if stored else "already running (nothing written)"
+        print(f"profile {args.profile}: sequence {seq} {what}; device reports sequence {info.running_seq}"
+              + ("; verified" if args.verify else ""))
+    return 0
+
+
+def main_get(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="get-profile", description="Read the profile a device runs.",
+                                 epilog=GET_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _link_args(ap)
+    ap.add_argument("--out", help="write the YAML here instead of stdout")
+    ap.add_argument("--info", action="store_true", help="also print the device's INFO on stderr")
+    args = ap.parse_args(argv)
+    try:
+        ch, client = _client(args)
+        try:
+            info = client.info()
+            blob = client.get_profile()
+        finally:
+            ch.close()
+        prof = pformat.decode(blob, expected_sensor=info.sensor_id)
+    except NackError as exc:
+        print(f"get-profile: {exc}", file=sys.stderr)
+        return 3
+    except RangeslamError as exc:
+        print(f"get-profile: error: {exc}", file=sys.stderr)
+        return 1
+    text = pformat.to_yaml(prof)
+    if args.info:
+        print(f"sensor {pformat.sensor_name(info.sensor_id)}, sequence {info.running_seq} ({info.source}), "
+              f"{len(blob)} bytes, capabilities 0x{info.capabilities:x}", file=sys.stderr)
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write(text)
+    else:
+        sys.stdout.write(text)
+    return 0

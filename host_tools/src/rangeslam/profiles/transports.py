@@ -1,0 +1,123 @@
+"""Opening a profile link by URL (DESIGN.md §9):
+
+  serial:///dev/ttyUSB0?baud=115200   pyserial; also any pyserial URL such as loop://
+  loop://                             pyserial's loopback (tests of the framing only)
+  can://vcan0[?interface=socketcan&txid=0x7E0&rxid=0x7E8]   python-can + ISO-TP; interface=virtual
+                                      for python-can's in-process bus
+  usb://VID:PID[?ep_out=0x01&ep_in=0x81]   pyusb bulk endpoints, COBS frames as on serial
+"""
+
+from __future__ import annotations
+
+import time
+from urllib.parse import parse_qs, urlsplit
+
+from ..errors import InputError
+from .isotp import IsoTp, IsoTpError
+from .link import Channel, Deframer, LinkError, StreamChannel, frame
+
+
+def _int(q: dict[str, list[str]], key: str, default: int) -> int:
+    try:
+        return int(q[key][0], 0) if key in q else default
+    except ValueError:
+        raise InputError(f"link URL parameter {key}={q[key][0]!r} is not a number") from None
+
+
+class CanChannel:
+    """Messages as ISO-TP PDUs on a python-can bus."""
+
+    def __init__(self, bus, tx_id: int, rx_id: int) -> None:
+        self.bus = bus
+        self.tp = IsoTp(bus, tx_id, rx_id)
+
+    def send(self, msg: bytes) -> None:
+        try:
+            self.tp.send(msg)
+        except IsoTpError as exc:
+            raise LinkError(f"CAN: {exc}") from None
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        return self.tp.recv(timeout_s)
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
+class UsbChannel:
+    """Messages as COBS frames on a vendor bulk OUT / IN endpoint pair (pyusb device)."""
+
+    def __init__(self, dev, ep_out: int, ep_in: int) -> None:
+        self.dev, self.ep_out, self.ep_in = dev, ep_out, ep_in
+        self.deframer = Deframer()
+        self.pending: list[bytes] = []
+
+    def send(self, msg: bytes) -> None:
+        self.dev.write(self.ep_out, frame(msg))
+
+    def recv(self, timeout_s: float) -> bytes | None:
+        import usb.core
+
+        deadline = time.monotonic() + timeout_s
+        while not self.pending:
+            left_ms = int((deadline - time.monotonic()) * 1000)
+            if left_ms <= 0:
+                return None
+            try:
+                data = bytes(self.dev.read(self.ep_in, 512, timeout=max(1, left_ms)))
+            except usb.core.USBTimeoutError:
+                return None
+            self.pending += self.deframer.feed(data)
+        return self.pending.pop(0)
+
+    def close(self) -> None:
+        import usb.util
+
+        usb.util.dispose_resources(self.dev)
+
+
+def open_link(url: str) -> Channel:
+    """A message channel for url; InputError for a malformed URL, LinkError when it cannot be opened."""
+    parts = urlsplit(url)
+    q = parse_qs(parts.query)
+    scheme = parts.scheme
+    if scheme in ("serial", "loop"):
+        import serial
+
+        try:
+            if scheme == "loop":
+                port = serial.serial_for_url("loop://", timeout=0.05)
+            else:
+                path = parts.path or parts.netloc
+                if not path:
+                    raise InputError(f"{url}: serial URL needs a device path, e.g. serial:///dev/ttyUSB0?baud=115200")
+                port = serial.Serial(path, baudrate=_int(q, "baud", 115200), timeout=0.05)
+        except serial.SerialException as exc:
+            raise LinkError(f"cannot open {url}: {exc}") from None
+        return StreamChannel(port)
+    if scheme == "can":
+        import can
+
+        channel = parts.netloc or parts.path.lstrip("/")
+        if not channel:
+            raise InputError(f"{url}: CAN URL needs a channel, e.g. can://can0")
+        interface = q.get("interface", ["socketcan"])[0]
+        try:
+            bus = can.Bus(interface=interface, channel=channel)
+        except (can.CanError, OSError, ValueError) as exc:
+            raise LinkError(f"cannot open {url}: {exc}") from None
+        return CanChannel(bus, _int(q, "txid", 0x7E0), _int(q, "rxid", 0x7E8))
+    if scheme == "usb":
+        try:
+            import usb.core
+        except ImportError:
+            raise InputError("usb:// needs pyusb: pip install 'rangeslam[usb]'") from None
+        try:
+            vid, pid = (int(x, 16) for x in parts.netloc.split(":"))
+        except ValueError:
+            raise InputError(f"{url}: expected usb://VID:PID in hex, e.g. usb://1209:0001") from None
+        dev = usb.core.find(idVendor=vid, idProduct=pid)
+        if dev is None:
+            raise LinkError(f"no USB device {vid:04x}:{pid:04x} found")
+        return UsbChannel(dev, _int(q, "ep_out", 0x01), _int(q, "ep_in", 0x81))
+    raise InputError(f"{url}: unknown link scheme {scheme!r} (serial://, loop://, can://, usb://)")

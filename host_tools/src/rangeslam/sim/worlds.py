@@ -1,0 +1,248 @@
+"""Occupancy maps in the ROS map_server format (an image plus a YAML description).
+
+Conventions (map_server): image pixel 0 = occupied, 254 = free, 205 = unknown when saved;
+`origin` = (x, y, yaw) of the lower-left pixel; image row 0 is the top (largest y).
+
+In memory, `OccupancyMap.grid` follows nav_msgs/OccupancyGrid instead: int8, row 0 = the lowest y,
+values 100 = occupied, 0 = free, -1 = unknown (0..100 in between only for `mode: scale` maps).
+Cell (row i, col j) covers x in origin_x + [j, j+1) * resolution and y in origin_y + [i, i+1) * resolution
+(before the origin yaw, which is almost always 0).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import InputError
+
+OCCUPIED = 100
+FREE = 0
+UNKNOWN = -1
+
+PGM_OCCUPIED = 0
+PGM_FREE = 254
+PGM_UNKNOWN = 205
+
+
+@dataclass
+class OccupancyMap:
+    """A 2D occupancy grid: `grid` int8 (H, W), row 0 = lowest y; `origin` = (x, y, yaw) of cell (0, 0)."""
+
+    grid: np.ndarray
+    resolution: float
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        grid = np.asarray(self.grid)
+        if grid.ndim != 2 or grid.size == 0:
+            raise InputError(f"occupancy grid must be a non-empty 2D array, got shape {grid.shape}")
+        self.grid = grid.astype(np.int8, copy=False)
+        if not (self.resolution > 0 and math.isfinite(self.resolution)):
+            raise InputError(f"map resolution must be a positive number, got {self.resolution}")
+        if len(self.origin) == 2:
+            self.origin = (float(self.origin[0]), float(self.origin[1]), 0.0)
+        if len(self.origin) != 3:
+            raise InputError(f"map origin must be [x, y, yaw], got {self.origin}")
+        self.origin = (float(self.origin[0]), float(self.origin[1]), float(self.origin[2]))
+
+    @property
+    def height(self) -> int:
+        return int(self.grid.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.grid.shape[1])
+
+    @property
+    def extent_m(self) -> tuple[float, float]:
+        """(width, height) of the map in metres."""
+        return self.width * self.resolution, self.height * self.resolution
+
+    def occupied_mask(self, thresh: int = 65) -> np.ndarray:
+        """Cells at or above `thresh` (0..100); trinary maps are exactly the 100 cells."""
+        return self.grid >= thresh
+
+    def free_mask(self, thresh: int = 20) -> np.ndarray:
+        """Known cells below `thresh` (0..100)."""
+        return (self.grid >= 0) & (self.grid < thresh)
+
+    def unknown_mask(self) -> np.ndarray:
+        return self.grid < 0
+
+    def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
+        """Continuous (col, row) coordinates in cells of world points (N, 2); floor() gives the index."""
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        ox, oy, yaw = self.origin
+        dx, dy = xy[:, 0] - ox, xy[:, 1] - oy
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.stack([(c * dx + s * dy), (-s * dx + c * dy)], axis=1) / self.resolution
+
+    def cell_to_world(self, colrow: np.ndarray) -> np.ndarray:
+        """World coordinates of continuous cell coordinates (N, 2) = (col, row); cell centres are +0.5."""
+        cr = np.asarray(colrow, dtype=np.float64).reshape(-1, 2) * self.resolution
+        ox, oy, yaw = self.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.stack([ox + c * cr[:, 0] - s * cr[:, 1], oy + s * cr[:, 0] + c * cr[:, 1]], axis=1)
+
+    def occupied_points(self, thresh: int = 65) -> np.ndarray:
+        """World coordinates (N, 2) of the centres of the occupied cells."""
+        rows, cols = np.nonzero(self.occupied_mask(thresh))
+        return self.cell_to_world(np.stack([cols + 0.5, rows + 0.5], axis=1))
+
+    def copy(self) -> OccupancyMap:
+        return OccupancyMap(self.grid.copy(), self.resolution, self.origin)
+
+
+# --- reading ---------------------------------------------------------------------------------------
+
+_REQUIRED_KEYS = ("image", "resolution", "origin")
+
+
+def load_map(yaml_path: str | Path) -> OccupancyMap:
+    """Reads a map_server YAML and its image (PGM P2/P5, or PNG); raises InputError with the reason."""
+    path = Path(yaml_path)
+    if not path.is_file():
+        raise InputError(f"map file not found: {path}")
+    try:
+        meta = yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a valid YAML file ({exc})") from exc
+    if not isinstance(meta, dict):
+        raise InputError(f"{path}: expected a YAML mapping with keys {', '.join(_REQUIRED_KEYS)}")
+    missing = [k for k in _REQUIRED_KEYS if k not in meta]
+    if missing:
+        raise InputError(f"{path}: missing key(s) {', '.join(missing)} (map_server YAML needs "
+                         f"{', '.join(_REQUIRED_KEYS)})")
+    try:
+        resolution = float(meta["resolution"])
+        origin = [float(v) for v in meta["origin"]]
+        negate = int(meta.get("negate", 0))
+        occ_th = float(meta.get("occupied_thresh", 0.65))
+        free_th = float(meta.get("free_thresh", 0.196))
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{path}: bad value in map YAML ({exc})") from exc
+    if len(origin) not in (2, 3):
+        raise InputError(f"{path}: origin must be [x, y, yaw], got {meta['origin']}")
+    if not resolution > 0:
+        raise InputError(f"{path}: resolution must be positive, got {resolution}")
+    mode = str(meta.get("mode", "trinary"))
+    if mode not in ("trinary", "scale", "raw"):
+        raise InputError(f"{path}: unknown mode '{mode}' (trinary, scale or raw)")
+    image_path = Path(str(meta["image"]))
+    if not image_path.is_absolute():
+        image_path = path.parent / image_path
+    pixels = read_image(image_path)
+    grid = _pixels_to_grid(pixels, negate, occ_th, free_th, mode)
+    return OccupancyMap(np.flipud(grid).copy(), resolution, tuple(origin))  # type: ignore[arg-type]
+
+
+def _pixels_to_grid(pixels: np.ndarray, negate: int, occ_th: float, free_th: float, mode: str) -> np.ndarray:
+    """map_server's interpretation of pixel values (image row order kept)."""
+    if mode == "raw":
+        return np.clip(pixels.astype(np.int16), -1, 100).astype(np.int8)
+    value = pixels.astype(np.float64)
+    p = value / 255.0 if negate else (255.0 - value) / 255.0
+    grid = np.full(pixels.shape, UNKNOWN, dtype=np.int8)
+    grid[p > occ_th] = OCCUPIED
+    grid[p < free_th] = FREE
+    if mode == "scale":
+        between = (p >= free_th) & (p <= occ_th)
+        grid[between] = np.rint(99.0 * (p[between] - free_th) / max(occ_th - free_th, 1e-9)).astype(np.int8)
+    return grid
+
+
+def read_image(path: Path) -> np.ndarray:
+    """Greyscale image as uint8 (rows top to bottom): PGM (P2/P5, 8 or 16 bit) natively, else via matplotlib."""
+    if not path.is_file():
+        raise InputError(f"map image not found: {path}")
+    data = path.read_bytes()
+    if data[:2] in (b"P5", b"P2"):
+        return _parse_pgm(data, path)
+    try:
+        import matplotlib.image as mpimg
+
+        img = np.asarray(mpimg.imread(str(path)))
+    except Exception as exc:  # matplotlib raises many types for unreadable images
+        raise InputError(f"{path}: cannot read map image ({exc})") from exc
+    if img.ndim == 3:
+        img = img[..., :3].mean(axis=2)
+    if img.dtype != np.uint8:
+        img = np.rint(np.clip(img, 0.0, 1.0) * 255.0)
+    return img.astype(np.uint8)
+
+
+_PGM_TOKEN = re.compile(rb"(?:\s|#[^\n]*\n)*(\S+)")
+
+
+def _parse_pgm(data: bytes, path: Path) -> np.ndarray:
+    pos = 2
+    fields = []
+    for _ in range(3):
+        m = _PGM_TOKEN.match(data, pos)
+        if not m:
+            raise InputError(f"{path}: truncated PGM header")
+        fields.append(m.group(1))
+        pos = m.end()
+    try:
+        width, height, maxval = (int(f) for f in fields)
+    except ValueError as exc:
+        raise InputError(f"{path}: bad PGM header {fields}") from exc
+    if width <= 0 or height <= 0 or not 0 < maxval < 65536:
+        raise InputError(f"{path}: bad PGM size {width}x{height} maxval {maxval}")
+    if data[:2] == b"P2":
+        values = np.array(data[pos:].split(), dtype=np.int64)
+        if values.size < width * height:
+            raise InputError(f"{path}: PGM has {values.size} values, needs {width * height}")
+        img = values[: width * height].reshape(height, width)
+    else:
+        pos += 1  # the single whitespace byte after maxval
+        dtype = np.dtype(">u2") if maxval > 255 else np.dtype(np.uint8)
+        need = width * height * dtype.itemsize
+        if len(data) - pos < need:
+            raise InputError(f"{path}: PGM data truncated ({len(data) - pos} of {need} bytes)")
+        img = np.frombuffer(data, dtype=dtype, count=width * height, offset=pos).reshape(height, width)
+    if maxval != 255:
+        img = np.rint(img.astype(np.float64) * (255.0 / maxval))
+    return img.astype(np.uint8)
+
+
+# --- writing ---------------------------------------------------------------------------------------
+
+def map_to_pixels(m: OccupancyMap, occupied_thresh: float = 0.65, free_thresh: float = 0.196) -> np.ndarray:
+    """map_saver's trinary pixels (0 / 254 / 205), image row order (row 0 = top)."""
+    g = m.grid
+    pixels = np.full(g.shape, PGM_UNKNOWN, dtype=np.uint8)
+    known = g >= 0
+    pixels[known & (g >= occupied_thresh * 100.0)] = PGM_OCCUPIED
+    pixels[known & (g <= free_thresh * 100.0)] = PGM_FREE
+    return np.flipud(pixels)
+
+
+def save_map(m: OccupancyMap, path: str | Path, *, comment: str = "rangeslam") -> Path:
+    """Writes `<stem>.pgm` (P5) and `<stem>.yaml` for a path ending in .pgm, .yaml or nothing.
+
+    The output is byte-for-byte deterministic. Returns the YAML path."""
+    path = Path(path)
+    stem = path.with_suffix("") if path.suffix in (".pgm", ".yaml", ".yml") else path
+    pgm_path = stem.with_name(stem.name + ".pgm")
+    yaml_path = stem.with_name(stem.name + ".yaml")
+    pgm_path.parent.mkdir(parents=True, exist_ok=True)
+    pixels = map_to_pixels(m)
+    header = f"P5\n# {comment} {m.resolution:.6f} m/pix\n{m.width} {m.height}\n255\n".encode()
+    pgm_path.write_bytes(header + pixels.tobytes())
+    ox, oy, yaw = m.origin
+    yaml_path.write_text(
+        f"image: {pgm_path.name}\n"
+        f"resolution: {m.resolution:.6f}\n"
+        f"origin: [{ox:.6f}, {oy:.6f}, {yaw:.6f}]\n"
+        "negate: 0\n"
+        "occupied_thresh: 0.65\n"
+        "free_thresh: 0.196\n"
+    )
+    return yaml_path

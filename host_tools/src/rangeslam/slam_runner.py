@@ -1,0 +1,60 @@
+"""Running the native core on a log: the Python face of build/bin/rs_run."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+from .native import run_native
+from .parameters import format_value
+
+
+@dataclass
+class RunResult:
+    """Figures of one run, as rs_run reports them (see its --json output)."""
+
+    map_pgm: Path | None
+    map_yaml: Path | None
+    trajectory: Path | None
+    figures: dict[str, object] = field(default_factory=dict)
+    stdout: str = ""
+    stderr: str = ""
+
+
+def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: str | Path | None = None,
+             params: Mapping[str, float] | None = None, seed: int | None = None,
+             algorithm: int | None = None, fmt: str = "auto", repeat: int = 1,
+             resolution: float | None = None, no_odom: bool = False, quiet: bool = True,
+             timeout: float | None = None) -> RunResult:
+    """Runs the core once (or `repeat` times for timing) and returns its figures.
+
+    Raises NativeError when the program fails (bad parameter, unreadable log, ...)."""
+    merged = dict(params or {})
+    if seed is not None:
+        merged["seed"] = float(seed)
+    if algorithm is not None:
+        merged["algorithm"] = float(algorithm)
+    with tempfile.TemporaryDirectory() as tmp:
+        json_path = Path(tmp) / "run.json"
+        args = ["--log", str(log), "--json", str(json_path), "--format", fmt, "--repeat", str(repeat)]
+        for key, value in sorted(merged.items()):
+            args += ["--set", f"{key}={format_value(value)}"]
+        if map_out is not None:
+            args += ["--map-out", str(map_out)]
+        if traj_out is not None:
+            args += ["--traj-out", str(traj_out)]
+        if resolution is not None:
+            args += ["--resolution", repr(float(resolution))]
+        if no_odom:
+            args.append("--no-odom")
+        if quiet:
+            args.append("--quiet")
+        proc = run_native("rs_run", args, timeout=timeout)
+        figures = json.loads(json_path.read_text())
+    pgm = Path(map_out) if map_out is not None else None
+    return RunResult(map_pgm=pgm, map_yaml=pgm.with_suffix(".yaml") if pgm else None,
+                     trajectory=Path(traj_out) if traj_out is not None else None, figures=figures,
+                     stdout=proc.stdout, stderr=proc.stderr)

@@ -1,0 +1,246 @@
+"""Runners evaluate one parameter set on one dataset with one seed; the objective aggregates them.
+
+A runner is any picklable object with run(params, dataset, seed, workdir) -> TrialResult, so trials
+can go to local processes or Dask workers. `SlamRunner` calls the host tools as subprocesses
+(`rangeslam run`, then `rangeslam eval`); `SyntheticRunner` is a noisy test function of the unit-cube
+coordinates for dry runs and tests without the core.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import yaml
+
+from ..errors import InputError
+from .data import Dataset, DataSpec
+from .space import SearchSpace
+
+
+def worker_id() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+@dataclass
+class TrialResult:
+    """One run: the chosen metric (None when failed), all metrics the evaluator gave, and why a failed
+    run failed. Paths are as written by the worker."""
+
+    dataset: str
+    seed: int
+    value: float | None
+    metrics: dict[str, float] = field(default_factory=dict)
+    failed: bool = False
+    reason: str = ""
+    seconds: float = 0.0
+    worker: str = ""
+    map_yaml: str | None = None
+    overlay: str | None = None
+
+
+class Runner(Protocol):
+    def run(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> TrialResult: ...
+
+
+def _tail(text: str, n: int = 3) -> str:
+    lines = [ln for ln in (text or "").strip().splitlines() if ln.strip()]
+    return " | ".join(lines[-n:]) if lines else "(no output)"
+
+
+@dataclass
+class SlamRunner:
+    """Runs the core through `rangeslam run` and scores the map with `rangeslam eval`."""
+
+    metric: str = "chamfer_mean_m"
+    timeout_s: float = 900.0
+    command: tuple[str, ...] = (sys.executable, "-m", "rangeslam.cli")
+
+    def _call(self, args: list[str], timeout: float) -> tuple[int, str]:
+        try:
+            proc = subprocess.run([*self.command, *args], capture_output=True, text=True, timeout=timeout,
+                                  check=False)
+        except subprocess.TimeoutExpired:
+            return -1, f"timed out after {timeout:g} s"
+        except OSError as exc:
+            return -2, str(exc)
+        return proc.returncode, _tail(proc.stderr or proc.stdout)
+
+    def run(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> TrialResult:
+        t0 = time.monotonic()
+        workdir.mkdir(parents=True, exist_ok=True)
+        res = TrialResult(dataset.name, seed, None, worker=worker_id())
+        profile = workdir / "profile.yaml"
+        profile.write_text(yaml.safe_dump(dict(params), sort_keys=True), encoding="utf-8")
+        map_pgm, map_yaml = workdir / "map.pgm", workdir / "map.yaml"
+        out_json, overlay = workdir / "eval.json", workdir / "overlay.png"
+        code, msg = self._call(["run", "--log", str(dataset.log), "--profile", str(profile),
+                                "--map-out", str(map_pgm), "--traj-out", str(workdir / "traj.txt"),
+                                "--seed", str(seed)], self.timeout_s)
+        if code != 0:
+            res.failed, res.reason = True, f"slam run failed ({'exit ' + str(code) if code > 0 else msg}): {msg}"
+        elif not map_yaml.is_file():
+            res.failed, res.reason = True, "slam run wrote no map"
+        else:
+            res.map_yaml = str(map_yaml)
+            code, msg = self._call(["eval", "--map", str(map_yaml), "--gt", str(dataset.gt), "--json",
+                                    str(out_json), "--overlay", str(overlay)], self.timeout_s)
+            if code != 0:
+                res.failed, res.reason = True, f"eval failed: {msg}"
+            else:
+                self._read_metrics(res, out_json)
+        if overlay.is_file():
+            res.overlay = str(overlay)
+        res.seconds = time.monotonic() - t0
+        return res
+
+    def _read_metrics(self, res: TrialResult, out_json: Path) -> None:
+        try:
+            doc = json.loads(out_json.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            res.failed, res.reason = True, f"eval wrote no readable JSON: {exc}"
+            return
+        res.metrics = {k: float(v) for k, v in doc.items()
+                       if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        v = res.metrics.get(self.metric)
+        if v is None or not math.isfinite(v):
+            res.failed, res.reason = True, f"eval gave no finite {self.metric} (diverged map?)"
+        else:
+            res.value = v
+
+
+@dataclass
+class SyntheticRunner:
+    """A smooth bowl in the unit cube with seed-dependent noise: error = floor + scale * sum_j
+    w_j (u_j - c_j)^2 + noise. The centre c moves a little with the dataset name (so environments have
+    different optima) and points with u_0 above fail_above fail like a diverged run."""
+
+    space: SearchSpace
+    noise: float = 0.01
+    floor: float = 0.05
+    scale: float = 1.0
+    shift: float = 0.1
+    fail_above: float = 2.0
+    sleep_s: float = 0.0
+    needs_files = False  # reads no log and no map
+
+    def centre(self, dataset: str) -> np.ndarray:
+        d = self.space.dim
+        base = 0.3 + 0.4 * ((np.arange(d) * 0.6180339887) % 1.0)
+        h = int(hashlib.sha256(dataset.encode()).hexdigest()[:8], 16)
+        return np.clip(base + self.shift * (np.random.default_rng(h).random(d) - 0.5), 0.0, 1.0)
+
+    def run(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> TrialResult:
+        t0 = time.monotonic()
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        u = self.space.to_unit({p: params[p] for p in self.space.names})
+        res = TrialResult(dataset.name, seed, None, worker=worker_id())
+        if u[0] > self.fail_above:
+            res.failed, res.reason = True, "slam run failed: solver diverged (synthetic)"
+        else:
+            w = 1.0 + np.arange(self.space.dim) / max(1, self.space.dim - 1)
+            key = [seed, *np.round(u * 1e9).astype(np.int64).tolist()]
+            eps = self.noise * np.random.default_rng(np.abs(key)).standard_normal()
+            v = self.floor + self.scale * float(np.sum(w * (u - self.centre(dataset.name)) ** 2)) + eps
+            res.value = v
+            res.metrics = {"chamfer_mean_m": v, "chamfer_median_m": 0.8 * v}
+        res.seconds = time.monotonic() - t0
+        return res
+
+
+def make_runner(spec: str, space: SearchSpace, data: DataSpec) -> Runner:
+    """'slam' (default), 'synthetic[:key=value,...]' or 'package.module:Class[:key=value,...]'."""
+    name, _, opts = spec.partition(":")
+    if ":" in opts and "=" not in opts.split(":")[0]:  # module:Class:opts
+        cls_name, _, opts = opts.partition(":")
+        name = f"{name}:{cls_name}"
+    kwargs: dict[str, Any] = {}
+    for item in filter(None, opts.split(",")):
+        k, eq, v = item.partition("=")
+        if not eq:
+            raise InputError(f"--runner option {item!r}: expected key=value")
+        kwargs[k.strip()] = yaml.safe_load(v)
+    try:
+        if name == "slam":
+            return SlamRunner(metric=data.metric, timeout_s=data.timeout_s, **kwargs)
+        if name == "synthetic":
+            return SyntheticRunner(space=space, **kwargs)
+        if ":" in name:
+            mod, _, cls = name.partition(":")
+            return getattr(importlib.import_module(mod), cls)(**kwargs)
+    except TypeError as exc:
+        raise InputError(f"--runner {spec}: {exc}") from exc
+    except (ImportError, AttributeError) as exc:
+        raise InputError(f"--runner {spec}: cannot load: {exc}") from exc
+    raise InputError(f"--runner {spec}: unknown runner (slam, synthetic, or module:Class)")
+
+
+@dataclass
+class Evaluation:
+    """A trial's aggregate over its datasets and seeds."""
+
+    value: float
+    sem: float | None
+    failed: bool
+    reason: str
+    per_dataset: dict[str, dict[str, Any]]
+    runs: list[dict[str, Any]]
+    worker: str
+    seconds: float
+
+
+def aggregate(results: list[TrialResult], data: DataSpec) -> Evaluation:
+    """Per dataset: mean over seeds (failed runs count as the penalty) and its standard error; across
+    datasets: weighted mean (SEMs combined) or weighted median (no SEM)."""
+    per: dict[str, dict[str, Any]] = {}
+    for ds in data.datasets:
+        rs = [r for r in results if r.dataset == ds.name]
+        vals = np.array([data.penalty_m if r.failed or r.value is None else r.value for r in rs], float)
+        k = len(vals)
+        sem = float(np.std(vals, ddof=1) / math.sqrt(k)) if k >= 2 else None
+        metrics = {m: float(np.mean([r.metrics[m] for r in rs if m in r.metrics]))
+                   for m in ("chamfer_mean_m", "chamfer_median_m") if any(m in r.metrics for r in rs)}
+        per[ds.name] = {"mean": float(np.mean(vals)), "sem": sem, "n": k, "weight": ds.weight,
+                        "failed": sum(r.failed for r in rs), "metrics": metrics}
+    means = np.array([per[d.name]["mean"] for d in data.datasets])
+    w = np.array([d.weight for d in data.datasets]) / sum(d.weight for d in data.datasets)
+    sems = [per[d.name]["sem"] for d in data.datasets]
+    if data.aggregate == "median":
+        order = np.argsort(means)
+        cum = np.cumsum(w[order])
+        value = float(means[order][np.searchsorted(cum, 0.5)])
+        sem = None
+    else:
+        value = float(w @ means)
+        sem = float(math.sqrt(sum((wi * s) ** 2 for wi, s in zip(w, sems)))) if None not in sems else None
+    failed = [r for r in results if r.failed]
+    reason = "; ".join(sorted({f"{r.dataset}/seed {r.seed}: {r.reason}" for r in failed}))
+    return Evaluation(value, sem, bool(failed), reason, per, [asdict(r) for r in results],
+                      worker_id(), float(sum(r.seconds for r in results)))
+
+
+def evaluate(runner: Runner, params: dict[str, Any], data: DataSpec, workdir: str) -> Evaluation:
+    """Runs every (dataset, seed) of the data spec for one parameter set; a runner exception is a
+    failed run with its message, never a lost trial. Executed inside the worker."""
+    results: list[TrialResult] = []
+    for ds in data.datasets:
+        for seed in ds.seeds:
+            wd = Path(workdir) / f"{ds.name}_s{seed}"
+            try:
+                results.append(runner.run(params, ds, seed, wd))
+            except Exception as exc:  # noqa: BLE001 - any runner bug becomes a recorded failure
+                results.append(TrialResult(ds.name, seed, None, failed=True, worker=worker_id(),
+                                           reason=f"runner error: {type(exc).__name__}: {exc}"))
+    return aggregate(results, data)

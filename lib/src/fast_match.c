@@ -1,0 +1,201 @@
+#include "internal/fast_match.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "internal/math2d.h"
+#include "internal/scan_match.h"
+
+static inline float g8_at(const rs_grid8_t *g, int32_t x, int32_t y)
+{
+    if (x < 0 || y < 0 || x >= (int32_t)g->width || y >= (int32_t)g->height) {
+        return 0.0f;
+    }
+    return (float)g->cells[(size_t)y * g->width + (size_t)x] * (1.0f / 255.0f);
+}
+
+float rs_sample_grid8(const void *grid, double x_m, double y_m, float *dpdx, float *dpdy)
+{
+    const rs_grid8_t *g = (const rs_grid8_t *)grid;
+    double gx = (x_m - g->origin_x_m) / g->resolution_m - 0.5;
+    double gy = (y_m - g->origin_y_m) / g->resolution_m - 0.5;
+    double fx = floor(gx), fy = floor(gy);
+    int32_t ix = (int32_t)fx, iy = (int32_t)fy;
+    float tx = (float)(gx - fx), ty = (float)(gy - fy);
+    float p00 = g8_at(g, ix, iy), p10 = g8_at(g, ix + 1, iy);
+    float p01 = g8_at(g, ix, iy + 1), p11 = g8_at(g, ix + 1, iy + 1);
+    float a = p00 + tx * (p10 - p00), b = p01 + tx * (p11 - p01);
+    if (dpdx != NULL) {
+        float inv = 1.0f / g->resolution_m;
+        *dpdx = ((1.0f - ty) * (p10 - p00) + ty * (p11 - p01)) * inv;
+        *dpdy = (b - a) * inv;
+    }
+    return a + ty * (b - a);
+}
+
+static size_t level_dim(uint32_t d, uint32_t k) { return ((size_t)d + (1u << k) - 1u) >> k; }
+
+size_t rs_grid8_pyramid_bytes(uint32_t w, uint32_t h, uint32_t levels)
+{
+    size_t total = 0;
+    for (uint32_t k = 1; k <= levels; ++k) total += (level_dim(w, k) * level_dim(h, k) + 15u) & ~(size_t)15u;
+    return total;
+}
+
+void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem)
+{
+    RS_ASSERT(levels <= RS_GRID8_MAX_LEVELS);
+    g->level[0] = g->cells;
+    g->levels = levels;
+    for (uint32_t k = 1; k <= levels; ++k) {
+        size_t pw = level_dim(g->width, k - 1), ph = level_dim(g->height, k - 1);
+        size_t w = level_dim(g->width, k), h = level_dim(g->height, k);
+        const uint8_t *prev = g->level[k - 1];
+        uint8_t *out = mem;
+        for (size_t y = 0; y < h; ++y) {
+            for (size_t x = 0; x < w; ++x) {
+                uint8_t m = 0;
+                for (size_t q = 0; q < 4; ++q) {
+                    size_t px = 2 * x + (q & 1), py = 2 * y + (q >> 1);
+                    if (px < pw && py < ph && prev[py * pw + px] > m) m = prev[py * pw + px];
+                }
+                out[y * w + x] = m;
+            }
+        }
+        g->level[k] = out;
+        mem += (w * h + 15u) & ~(size_t)15u;
+    }
+}
+
+typedef struct rs_bnb_candidate {
+    int32_t dx;
+    int32_t dy;
+    int32_t level;
+    float score;
+} rs_bnb_candidate_t;
+
+rs_status_t rs_bnb_scratch_init(rs_bnb_scratch_t *s, uint32_t max_points, uint32_t levels,
+                                float linear_window_m, float resolution_m, rs_arena_t *arena)
+{
+    int32_t lin = (int32_t)ceil(linear_window_m / resolution_m);
+    int32_t top = 1 << levels;
+    int32_t per_side = (2 * lin) / top + 3;
+    s->max_candidates = (uint32_t)(per_side * per_side) + 8u * levels + 8u;
+    s->max_points = max_points;
+    s->cells = RS_ARENA_NEW(arena, int32_t, 2 * (size_t)max_points);
+    s->candidates = RS_ARENA_NEW(arena, rs_bnb_candidate_t, s->max_candidates);
+    RS_VERIFY(s->cells != NULL && s->candidates != NULL, RS_ERR_NO_MEMORY);
+    return RS_OK;
+}
+
+static inline uint8_t block_at(const rs_grid8_t *g, uint32_t k, int32_t bx, int32_t by)
+{
+    int32_t w = (int32_t)level_dim(g->width, k), h = (int32_t)level_dim(g->height, k);
+    if (bx < 0 || by < 0 || bx >= w || by >= h) return 0;
+    return g->level[k][(size_t)by * (size_t)w + (size_t)bx];
+}
+
+/* Upper bound (exact at level 0) of the mean probability over offsets [dx, dx+2^k) x [dy, dy+2^k). */
+static float score_level(const rs_grid8_t *g, const int32_t *cells, uint32_t n, int32_t k, int32_t dx, int32_t dy)
+{
+    uint32_t sum = 0;
+    const int32_t span = (1 << k) - 1;
+    for (uint32_t i = 0; i < n; ++i) {
+        int32_t x = cells[2 * i] + dx, y = cells[2 * i + 1] + dy;
+        int32_t x0 = x >> k, y0 = y >> k, x1 = (x + span) >> k, y1 = (y + span) >> k;
+        uint8_t m = block_at(g, (uint32_t)k, x0, y0), v;
+        if (x1 != x0 && (v = block_at(g, (uint32_t)k, x1, y0)) > m) m = v;
+        if (y1 != y0) {
+            if ((v = block_at(g, (uint32_t)k, x0, y1)) > m) m = v;
+            if (x1 != x0 && (v = block_at(g, (uint32_t)k, x1, y1)) > m) m = v;
+        }
+        sum += m;
+    }
+    return (float)sum / (255.0f * (float)n);
+}
+
+static double reach_of(const rs_point2f_t *p, uint32_t n)
+{
+    double m = 0.0;
+    for (uint32_t i = 0; i < n; ++i) {
+        double d = (double)p[i].x_m * p[i].x_m + (double)p[i].y_m * p[i].y_m;
+        if (d > m) m = d;
+    }
+    return sqrt(m);
+}
+
+rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, uint32_t n, rs_pose2_t prior,
+                             float linear_window_m, float angular_window_rad, float min_score,
+                             rs_bnb_scratch_t *scr)
+{
+    rs_bnb_result_t result = {prior, 0.0f, 0};
+    if (n == 0 || n > scr->max_points) {
+        return result;
+    }
+    const float res = g->resolution_m;
+    const double inv = 1.0 / res;
+    const int32_t lin = (int32_t)ceil(linear_window_m / res);
+    int32_t top = 0;
+    while (top < (int32_t)g->levels && (1 << (top + 1)) <= 2 * lin + 1) ++top;
+    const int32_t top_w = 1 << top;
+    double reach = reach_of(points, n);
+    double step = rs_angular_step(res, reach < 10.0 ? reach : 10.0);
+    int32_t nang = (int32_t)ceil(angular_window_rad / step);
+    if (nang > 0) step = angular_window_rad / nang;
+    float best = min_score;
+    rs_bnb_candidate_t *cand = scr->candidates;
+    /* Angles from the prior outward, so a good early best prunes the rest. */
+    for (int32_t k = 0; k <= 2 * nang; ++k) {
+        int32_t a = (k & 1) ? (k + 1) / 2 : -(k / 2);
+        double yaw = prior.yaw_rad + a * step;
+        double c = cos(yaw), s = sin(yaw);
+        for (uint32_t i = 0; i < n; ++i) {
+            double wx = prior.x_m + c * points[i].x_m - s * points[i].y_m;
+            double wy = prior.y_m + s * points[i].x_m + c * points[i].y_m;
+            scr->cells[2 * i] = (int32_t)floor((wx - g->origin_x_m) * inv);
+            scr->cells[2 * i + 1] = (int32_t)floor((wy - g->origin_y_m) * inv);
+        }
+        /* Roots: boxes of top_w cells covering [-lin, lin]^2, sorted by bound (best last). */
+        uint32_t nc = 0;
+        for (int32_t dy = -lin; dy <= lin; dy += top_w) {
+            for (int32_t dx = -lin; dx <= lin; dx += top_w) {
+                float sc = score_level(g, scr->cells, n, top, dx, dy);
+                if (sc <= best) continue;
+                rs_bnb_candidate_t cd = {dx, dy, top, sc};
+                uint32_t j = nc++;
+                while (j > 0 && cand[j - 1].score > sc) { cand[j] = cand[j - 1]; --j; }
+                cand[j] = cd;
+            }
+        }
+        /* Depth-first, best child first: pop from the end. */
+        while (nc > 0) {
+            rs_bnb_candidate_t cd = cand[--nc];
+            if (cd.score <= best) continue;
+            if (cd.level == 0) {
+                best = cd.score;
+                result.found = 1;
+                result.score = cd.score;
+                result.pose.x_m = prior.x_m + cd.dx * res;
+                result.pose.y_m = prior.y_m + cd.dy * res;
+                result.pose.yaw_rad = rs_wrap_angle(yaw);
+                continue;
+            }
+            int32_t lvl = cd.level - 1, half = 1 << lvl;
+            rs_bnb_candidate_t kids[4];
+            uint32_t nk = 0;
+            for (int32_t q = 0; q < 4; ++q) {
+                int32_t dx = cd.dx + (q & 1) * half, dy = cd.dy + (q >> 1) * half;
+                if (dx > lin || dy > lin) continue;
+                float sc = score_level(g, scr->cells, n, lvl, dx, dy);
+                if (sc <= best) continue;
+                rs_bnb_candidate_t kd = {dx, dy, lvl, sc};
+                uint32_t j = nk++;
+                while (j > 0 && kids[j - 1].score > sc) { kids[j] = kids[j - 1]; --j; }
+                kids[j] = kd;
+            }
+            RS_ASSERT(nc + nk <= scr->max_candidates);
+            for (uint32_t q = 0; q < nk; ++q) cand[nc++] = kids[q];
+        }
+    }
+    return result;
+}

@@ -1,0 +1,612 @@
+/*
+ * The graph front-end: local SLAM on two active submaps, loop closure by branch-and-bound against
+ * chains of earlier scans rendered at their optimised poses, and a pose graph of trajectory nodes
+ * optimised every optimize_every_n_nodes.
+ *
+ * Why scan chains and not finished submaps as loop-closure targets: with sparse scans (a metre and
+ * tens of degrees apart, as in the public logs) a submap spans tens of metres of travel, and the
+ * drift inside it is baked into its grid. A chain of a few scans re-rendered with the current
+ * optimised poses carries no such distortion, and costs one small grid per search.
+ *
+ * Frames: "local" is the frame local SLAM tracks in (never corrected); "global" is the optimised
+ * frame. The active submaps' grids are axis-aligned in the local frame.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "internal/fast_match.h"
+#include "internal/frontend.h"
+#include "internal/grid.h"
+#include "internal/math2d.h"
+#include "internal/raster.h"
+#include "internal/scan_match.h"
+#include "rangeslam/rs_pgsolve.h"
+
+enum edge_kind { EDGE_INTRA = 0, EDGE_CHAIN = 1, EDGE_ODOM = 2, EDGE_LOOP = 3 };
+
+typedef struct submap {
+    rs_pose2_t local_pose;
+    uint32_t num_inserted;
+} submap_t;
+
+typedef struct node {
+    uint64_t stamp_us;
+    rs_pose2_t local_pose;
+    rs_pose2_t global_pose;
+    rs_pose2_t odom;
+    uint32_t has_odom;
+    uint32_t first_point;
+    uint32_t num_points;
+} node_t;
+
+struct rs_graph {
+    rs_config_t cfg;
+    rs_prob_tables_t tables;
+    rs_grid_t active[2];
+    int32_t active_id[2]; /* submap id in each slot, -1 when free; slot order is not age order */
+    uint32_t *touched;
+    uint32_t touched_cap;
+
+    submap_t slots[2];
+    uint32_t num_submaps;
+
+    node_t *nodes;
+    uint32_t num_nodes;
+    rs_point2f_t *points;
+    uint32_t points_cap;
+    uint32_t points_used;
+
+    rs_pg_edge_t *edges;
+    uint8_t *edge_kind;
+    uint32_t num_edges;
+    rs_pose2_t *solve_poses;
+    rs_pgsolve_t *solver;
+    rs_grid8_t target;       /* scratch: the rendered loop-closure target */
+    uint8_t *target_pyramid;
+    uint32_t pulses;         /* fixed-ratio sampler of loop-closure attempts */
+    uint32_t samples;
+
+    rs_point2f_t *world_points;
+    rs_point2f_t *lc_points;
+    int32_t *cells;
+    rs_local_candidate_t *local_cand;
+    uint32_t local_cand_cap;
+    rs_range_filter_t voxel;
+    rs_bnb_scratch_t bnb;
+
+    uint32_t have_last;
+    uint64_t last_stamp_us;
+    rs_pose2_t last_local;     /* pose of the most recent scan */
+    rs_pose2_t prev_local;     /* of the scan before, for extrapolation without odometry */
+    uint64_t prev_stamp_us;
+    rs_pose2_t last_odom;
+    uint32_t last_has_odom;
+    rs_pose2_t global_from_local;
+    uint32_t nodes_since_optimization;
+    uint32_t finished_trajectory;
+
+    uint64_t points_outside;
+    uint32_t loop_closures;
+    uint32_t loop_searches;
+    uint32_t optimizations;
+    uint32_t loop_skipped_capacity;
+    double travel_m;             /* path length so far */
+    double travel_at_last_loop_m;
+};
+
+
+static rs_pgsolve_config_t solver_config(const rs_config_t *cfg)
+{
+    rs_pgsolve_config_t sc;
+    memset(&sc, 0, sizeof sc);
+    sc.max_poses = cfg->max_nodes;
+    sc.max_edges = cfg->max_constraints;
+    sc.max_iterations = cfg->optimization.max_num_iterations;
+    sc.huber_scale = cfg->optimization.huber_scale;
+    sc.function_tolerance = 1e-9;
+    return sc;
+}
+
+/* Pyramid depth for the local search: the top box spans the whole linear window. */
+static uint32_t local_pyramid_levels(const rs_config_t *cfg)
+{
+    uint32_t lin = (uint32_t)ceil(cfg->local.linear_search_window_m / cfg->submaps.resolution_m);
+    uint32_t k = 0;
+    while (k < RS_GRID_MAX_PYRAMID && (1u << (k + 1)) <= 2u * lin + 1u) ++k;
+    return k;
+}
+
+/* One code path for measuring and for carving: see rs_arena_measure. */
+static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
+{
+    const uint32_t side = cfg->submaps.max_cells_side;
+    rs_status_t st;
+    g->cfg = *cfg;
+    if ((st = rs_prob_tables_init(&g->tables, cfg->submaps.hit_probability, cfg->submaps.miss_probability, a)) != RS_OK)
+        return st;
+    uint32_t levels = local_pyramid_levels(cfg);
+    for (int i = 0; i < 2; ++i) {
+        if ((st = rs_grid_init(&g->active[i], side, side, cfg->submaps.resolution_m, a)) != RS_OK) return st;
+        if ((st = rs_grid_init_pyramid(&g->active[i], levels, a)) != RS_OK) return st;
+        g->active_id[i] = -1;
+    }
+    g->local_cand_cap = rs_local_bnb_capacity(cfg->local.linear_search_window_m, cfg->submaps.resolution_m, levels);
+    g->local_cand = RS_ARENA_NEW(a, rs_local_candidate_t, g->local_cand_cap);
+    RS_VERIFY(g->local_cand != NULL, RS_ERR_NO_MEMORY);
+    /* Each cell changes once per scan, so a scan touches at most max_beams rays of
+     * max_range / resolution cells; past the cap, updates are skipped and counted. */
+    double per_ray = ceil((double)cfg->filter.max_range_m / cfg->submaps.resolution_m) + 2.0;
+    double cap = (double)cfg->max_beams * per_ray;
+    g->touched_cap = cap > 262144.0 ? 262144u : (uint32_t)cap;
+    g->touched = RS_ARENA_NEW(a, uint32_t, g->touched_cap);
+    g->nodes = RS_ARENA_NEW(a, node_t, cfg->max_nodes);
+    g->points_cap = cfg->max_stored_points;
+    g->points = RS_ARENA_NEW(a, rs_point2f_t, g->points_cap);
+    g->edges = RS_ARENA_NEW(a, rs_pg_edge_t, cfg->max_constraints);
+    g->edge_kind = RS_ARENA_NEW(a, uint8_t, cfg->max_constraints);
+    g->solve_poses = RS_ARENA_NEW(a, rs_pose2_t, cfg->max_nodes);
+    const uint32_t ts = cfg->constraint_builder.grid_size_cells;
+    const uint32_t lc_levels = cfg->constraint_builder.branch_and_bound_depth - 1u;
+    g->target.cells = RS_ARENA_NEW(a, uint8_t, (size_t)ts * ts);
+    g->target_pyramid = RS_ARENA_NEW(a, uint8_t, rs_grid8_pyramid_bytes(ts, ts, lc_levels));
+    g->target.width = g->target.height = ts;
+    g->target.resolution_m = cfg->submaps.resolution_m;
+    g->world_points = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
+    g->lc_points = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
+    g->cells = RS_ARENA_NEW(a, int32_t, 2u * cfg->max_beams);
+    if (g->touched == NULL || g->nodes == NULL || g->points == NULL || g->edges == NULL ||
+        g->edge_kind == NULL || g->solve_poses == NULL || g->target.cells == NULL ||
+        g->target_pyramid == NULL || g->world_points == NULL || g->lc_points == NULL || g->cells == NULL)
+        return RS_ERR_NO_MEMORY;
+    if ((st = rs_range_filter_init(&g->voxel, &cfg->filter, cfg->max_beams, a)) != RS_OK) return st;
+    const rs_constraint_builder_config_t *cb = &cfg->constraint_builder;
+    if ((st = rs_bnb_scratch_init(&g->bnb, cfg->max_beams, cb->branch_and_bound_depth - 1u, cb->linear_search_window_m,
+                                  cfg->submaps.resolution_m, a)) != RS_OK)
+        return st;
+    rs_pgsolve_config_t sc = solver_config(cfg);
+    size_t solver_bytes = rs_pgsolve_mem_required(&sc);
+    RS_VERIFY(solver_bytes > 0, RS_ERR_BAD_CONFIG);
+    void *solver_mem = rs_arena_alloc(a, solver_bytes);
+    RS_VERIFY(solver_mem != NULL, RS_ERR_NO_MEMORY);
+    if (a->base != NULL) {
+        if ((st = rs_pgsolve_init(&g->solver, &sc, solver_mem, solver_bytes)) != RS_OK) return st;
+    }
+    g->global_from_local = rs_pose_identity();
+    return RS_OK;
+}
+
+size_t rs_graph_mem_required(const rs_config_t *cfg)
+{
+    rs_arena_t a;
+    rs_graph_t scratch;
+    rs_arena_measure(&a);
+    if (rs_arena_alloc(&a, sizeof(rs_graph_t)) == NULL) return 0;
+    memset(&scratch, 0, sizeof scratch);
+    if (carve(&scratch, cfg, &a) != RS_OK) return 0;
+    return a.used + RS_ARENA_ALIGN;
+}
+
+rs_status_t rs_graph_init(rs_graph_t **out, const rs_config_t *cfg, rs_arena_t *arena)
+{
+    rs_graph_t *g = RS_ARENA_NEW(arena, rs_graph_t, 1);
+    RS_VERIFY(g != NULL, RS_ERR_NO_MEMORY);
+    rs_status_t st = carve(g, cfg, arena);
+    if (st != RS_OK) return st;
+    *out = g;
+    return RS_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Submaps */
+
+static int32_t older_slot(const rs_graph_t *g)
+{
+    if (g->active_id[0] < 0) return g->active_id[1] < 0 ? -1 : 1;
+    if (g->active_id[1] < 0) return 0;
+    return g->active_id[0] < g->active_id[1] ? 0 : 1;
+}
+
+static int32_t newer_slot(const rs_graph_t *g)
+{
+    int32_t o = older_slot(g);
+    if (o < 0) return -1;
+    int32_t other = 1 - o;
+    return g->active_id[other] >= 0 ? other : o;
+}
+
+static uint32_t active_count(const rs_graph_t *g)
+{
+    return (g->active_id[0] >= 0) + (g->active_id[1] >= 0);
+}
+
+static void start_submap(rs_graph_t *g, int32_t slot, rs_pose2_t local_pose)
+{
+    submap_t *sm = &g->slots[slot];
+    sm->local_pose.x_m = local_pose.x_m;
+    sm->local_pose.y_m = local_pose.y_m;
+    sm->local_pose.yaw_rad = 0.0;
+    sm->num_inserted = 0;
+    rs_grid_reset(&g->active[slot], local_pose.x_m, local_pose.y_m);
+    g->active_id[slot] = (int32_t)g->num_submaps++;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Constraints */
+
+static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, double wt, double wr,
+                     uint32_t robust, uint8_t kind)
+{
+    RS_ASSERT(g->num_edges < g->cfg.max_constraints);
+    rs_pg_edge_t *e = &g->edges[g->num_edges];
+    e->from = from;
+    e->to = to;
+    e->dx_m = z.x_m;
+    e->dy_m = z.y_m;
+    e->dyaw_rad = z.yaw_rad;
+    memset(e->info, 0, sizeof e->info);
+    e->info[0] = wt;
+    e->info[3] = wt;
+    e->info[5] = wr;
+    e->robust = robust;
+    g->edge_kind[g->num_edges] = kind;
+    g->num_edges++;
+}
+
+/* Cartographer's fixed-ratio sampler: take a sample whenever samples/pulses falls below ratio. */
+static int sampler_pulse(rs_graph_t *g, float ratio)
+{
+    g->pulses++;
+    if ((double)g->samples / (double)g->pulses < (double)ratio) {
+        g->samples++;
+        return 1;
+    }
+    return 0;
+}
+
+/* The earlier node nearest to `ni` (at least min_index_gap nodes before it, and not within
+ * `exclude` of index `avoid`), within max_constraint_distance; -1 when none. */
+static int32_t nearest_earlier(const rs_graph_t *g, uint32_t ni, int32_t avoid, uint32_t exclude)
+{
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    if (ni < cb->min_index_gap) return -1;
+    const node_t *nd = &g->nodes[ni];
+    /* Like the search windows, the candidate radius grows with the travel since the last loop
+     * closure, up to max_constraint_distance. */
+    double radius = 3.0 + 0.1 * (g->travel_m - g->travel_at_last_loop_m);
+    if (radius > cb->max_constraint_distance_m) radius = cb->max_constraint_distance_m;
+    double best = radius * radius;
+    int32_t found = -1;
+    for (uint32_t i = 0; i + cb->min_index_gap <= ni; ++i) {
+        if (avoid >= 0 && (uint32_t)abs((int32_t)i - avoid) <= exclude) continue;
+        double dx = g->nodes[i].global_pose.x_m - nd->global_pose.x_m;
+        double dy = g->nodes[i].global_pose.y_m - nd->global_pose.y_m;
+        double d = dx * dx + dy * dy;
+        if (d < best) {
+            best = d;
+            found = (int32_t)i;
+        }
+    }
+    return found;
+}
+
+/* Renders nodes [first, last] at their global poses into the target grid centred on `centre`:
+ * hits at 255 and a one-cell halo at 128, so the search tolerates what the chain disagrees on. */
+static void render_target(rs_graph_t *g, uint32_t first, uint32_t last, rs_pose2_t centre)
+{
+    rs_grid8_t *t = &g->target;
+    const uint32_t w = t->width, h = t->height;
+    const double res = t->resolution_m, inv = 1.0 / res;
+    t->origin_x_m = centre.x_m - 0.5 * w * res;
+    t->origin_y_m = centre.y_m - 0.5 * h * res;
+    memset(t->cells, 0, (size_t)w * h);
+    for (uint32_t k = first; k <= last; ++k) {
+        const node_t *nd = &g->nodes[k];
+        double c = cos(nd->global_pose.yaw_rad), s = sin(nd->global_pose.yaw_rad);
+        for (uint32_t i = 0; i < nd->num_points; ++i) {
+            const rs_point2f_t *p = &g->points[nd->first_point + i];
+            double wx = nd->global_pose.x_m + c * p->x_m - s * p->y_m;
+            double wy = nd->global_pose.y_m + s * p->x_m + c * p->y_m;
+            int32_t ix = (int32_t)floor((wx - t->origin_x_m) * inv), iy = (int32_t)floor((wy - t->origin_y_m) * inv);
+            for (int32_t dy = -1; dy <= 1; ++dy) {
+                for (int32_t dx = -1; dx <= 1; ++dx) {
+                    int32_t x = ix + dx, y = iy + dy;
+                    if (x < 0 || y < 0 || x >= (int32_t)w || y >= (int32_t)h) continue;
+                    uint8_t v = (dx == 0 && dy == 0) ? 255u : 128u;
+                    uint8_t *cell = &t->cells[(size_t)y * w + (size_t)x];
+                    if (*cell < v) *cell = v;
+                }
+            }
+        }
+    }
+    rs_grid8_build_pyramid(t, g->cfg.constraint_builder.branch_and_bound_depth - 1u, g->target_pyramid);
+}
+
+static uint32_t lc_point_set(rs_graph_t *g, const node_t *nd)
+{
+    uint32_t n = nd->num_points;
+    memcpy(g->lc_points, &g->points[nd->first_point], sizeof(rs_point2f_t) * n);
+    return rs_voxel_filter(&g->voxel, g->lc_points, n, g->cfg.constraint_builder.voxel_filter_size_m);
+}
+
+/* Matches node ni against the chain around earlier node ci; adds a loop constraint ci -> ni. */
+static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
+{
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    if (g->num_edges >= g->cfg.max_constraints) {
+        g->loop_skipped_capacity++;
+        return 0;
+    }
+    uint32_t half = cb->chain_half_length;
+    uint32_t first = ci > half ? ci - half : 0;
+    uint32_t last = ci + half;
+    if (last + cb->min_index_gap > ni) last = ni > cb->min_index_gap ? ni - cb->min_index_gap : 0;
+    if (last < ci) last = ci;
+    const node_t *cn = &g->nodes[ci];
+    render_target(g, first, last, cn->global_pose);
+    uint32_t n = lc_point_set(g, &g->nodes[ni]);
+    if (n < 3) return 0;
+    /* The pose error to search over grows with the travel since the map was last tied together by a
+     * loop closure: the windows start small (cheap) and widen up to the configured maxima. */
+    double drift = g->travel_m - g->travel_at_last_loop_m;
+    float lin = (float)(1.0 + 0.05 * drift), ang = (float)(0.1 + 0.005 * drift);
+    if (lin > cb->linear_search_window_m) lin = cb->linear_search_window_m;
+    if (ang > cb->angular_search_window_rad) ang = cb->angular_search_window_rad;
+    g->loop_searches++;
+    rs_pose2_t prior = g->nodes[ni].global_pose;
+    rs_bnb_result_t r = rs_bnb_match(&g->target, g->lc_points, n, prior, lin, ang, cb->min_score, &g->bnb);
+    if (!r.found) return 0;
+    rs_refine_options_t ro = {20.0f, 10.0f, 1.0f, 10};
+    float score = 0.0f;
+    rs_pose2_t refined = rs_refine_pose(rs_sample_grid8, &g->target, g->lc_points, n, r.pose, &ro, &score);
+    add_edge(g, ci, ni, rs_pose_between(cn->global_pose, refined), cb->loop_closure_translation_weight,
+             cb->loop_closure_rotation_weight, 1, EDGE_LOOP);
+    g->loop_closures++;
+    g->travel_at_last_loop_m = g->travel_m;
+    return 1;
+}
+
+/* Up to two attempts per sampled node: the nearest earlier node, and the nearest from another
+ * pass through the same place. */
+static uint32_t search_loops(rs_graph_t *g, uint32_t ni)
+{
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    if (!sampler_pulse(g, cb->sampling_ratio)) return 0;
+    uint32_t added = 0;
+    int32_t c1 = nearest_earlier(g, ni, -1, 0);
+    if (c1 < 0) return 0;
+    added += try_loop_closure(g, ni, (uint32_t)c1);
+    int32_t c2 = nearest_earlier(g, ni, c1, 4u * cb->chain_half_length + 1u);
+    if (c2 >= 0) added += try_loop_closure(g, ni, (uint32_t)c2);
+    return added;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Optimisation */
+
+static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
+{
+    if (g->num_nodes < 2 || g->num_edges == 0 || iterations == 0) return RS_OK;
+    for (uint32_t i = 0; i < g->num_nodes; ++i) g->solve_poses[i] = g->nodes[i].global_pose;
+    /* The solver runs max_num_iterations per call; longer solves are repeated calls. */
+    uint32_t per_call = g->cfg.optimization.max_num_iterations;
+    for (uint32_t done = 0; done < iterations; done += per_call) {
+        rs_pgsolve_report_t rep;
+        rs_status_t st = rs_pgsolve_solve(g->solver, g->solve_poses, g->num_nodes, g->edges, g->num_edges, 0, &rep);
+        if (st != RS_OK) return st;
+        if (rep.converged) break;
+    }
+    for (uint32_t i = 0; i < g->num_nodes; ++i) g->nodes[i].global_pose = g->solve_poses[i];
+    const node_t *last = &g->nodes[g->num_nodes - 1];
+    g->global_from_local = rs_pose_compose(last->global_pose, rs_pose_inverse(last->local_pose));
+    g->optimizations++;
+    return RS_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Scans */
+
+static rs_pose2_t predict(const rs_graph_t *g, const rs_frontend_input_t *in)
+{
+    if (!g->have_last) return in->has_odom ? in->odom : rs_pose_identity();
+    if (in->has_odom && g->last_has_odom) {
+        return rs_pose_compose(g->last_local, rs_pose_between(g->last_odom, in->odom));
+    }
+    /* Constant velocity from the last two scans, scaled by time. */
+    if (g->prev_stamp_us < g->last_stamp_us && in->stamp_us > g->last_stamp_us) {
+        rs_pose2_t d = rs_pose_between(g->prev_local, g->last_local);
+        double k = (double)(in->stamp_us - g->last_stamp_us) / (double)(g->last_stamp_us - g->prev_stamp_us);
+        if (k > 2.0) k = 2.0;
+        rs_pose2_t step = {d.x_m * k, d.y_m * k, d.yaw_rad * k};
+        return rs_pose_compose(g->last_local, step);
+    }
+    return g->last_local;
+}
+
+static int motion_exceeds(const rs_graph_t *g, const rs_frontend_input_t *in, rs_pose2_t pose)
+{
+    if (g->num_nodes == 0) return 1;
+    const node_t *last = &g->nodes[g->num_nodes - 1];
+    const rs_motion_filter_config_t *m = &g->cfg.motion_filter;
+    rs_pose2_t d = rs_pose_between(last->local_pose, pose);
+    double dt = (double)(in->stamp_us - last->stamp_us) * 1e-6;
+    return dt > m->max_time_s || hypot(d.x_m, d.y_m) > m->max_distance_m || fabs(d.yaw_rad) > m->max_angle_rad;
+}
+
+static void to_world(const rs_point2f_t *p, uint32_t n, rs_pose2_t pose, rs_point2f_t *out)
+{
+    double c = cos(pose.yaw_rad), s = sin(pose.yaw_rad);
+    for (uint32_t i = 0; i < n; ++i) {
+        out[i].x_m = (float)(pose.x_m + c * p[i].x_m - s * p[i].y_m);
+        out[i].y_m = (float)(pose.y_m + s * p[i].x_m + c * p[i].y_m);
+    }
+}
+
+/* Everything that can refuse the scan is checked here, before any state changes. */
+static rs_status_t check_capacity(const rs_graph_t *g, uint32_t n)
+{
+    const rs_config_t *c = &g->cfg;
+    RS_VERIFY(g->num_nodes < c->max_nodes, RS_ERR_CAPACITY);
+    RS_VERIFY(g->points_used + n <= g->points_cap, RS_ERR_CAPACITY);
+    RS_VERIFY(g->num_edges + 2u <= c->max_constraints, RS_ERR_CAPACITY);
+    return RS_OK;
+}
+
+rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_result_t *res)
+{
+    RS_VERIFY(!g->finished_trajectory, RS_ERR_STATE);
+    const rs_config_t *c = &g->cfg;
+    const uint32_t n = in->num_points;
+    rs_pose2_t pose = predict(g, in);
+    float score = 0.0f;
+    int32_t os = older_slot(g);
+    if (os >= 0 && g->slots[os].num_inserted > 0) {
+        const rs_grid_t *gr = &g->active[os];
+        const rs_local_matcher_config_t *lm = &c->local;
+        if (lm->linear_search_window_m > 0.0f || lm->angular_search_window_rad > 0.0f) {
+            pose = rs_multires_search(gr, in->points, n, pose, lm->linear_search_window_m,
+                                      lm->angular_search_window_rad, lm->translation_delta_cost_weight,
+                                      lm->rotation_delta_cost_weight, g->cells, &score);
+        }
+        rs_refine_options_t ro = {lm->occupied_space_weight, lm->translation_weight, lm->rotation_weight,
+                                  lm->max_num_iterations};
+        pose = rs_refine_pose(rs_sample_grid16, gr, in->points, n, pose, &ro, &score);
+    }
+    int insert = motion_exceeds(g, in, pose);
+    if (insert) {
+        rs_status_t st = check_capacity(g, n);
+        if (st != RS_OK) return st;
+    }
+    /* Committed from here on. */
+    if (g->have_last) g->travel_m += hypot(pose.x_m - g->last_local.x_m, pose.y_m - g->last_local.y_m);
+    g->prev_local = g->last_local;
+    g->prev_stamp_us = g->last_stamp_us;
+    g->last_local = pose;
+    g->last_stamp_us = in->stamp_us;
+    g->last_odom = in->odom;
+    g->last_has_odom = in->has_odom;
+    g->have_last = 1;
+    memset(res, 0, sizeof *res);
+    res->match_score = score;
+    if (!insert) {
+        const node_t *last = &g->nodes[g->num_nodes - 1];
+        res->node_index = g->num_nodes - 1;
+        res->pose_in_node = rs_pose_between(last->local_pose, pose);
+        res->pose = rs_pose_compose(last->global_pose, res->pose_in_node);
+        return 0;
+    }
+
+    /* Submap bookkeeping before insertion: start the first one. */
+    if (active_count(g) == 0) start_submap(g, 0, pose);
+
+    uint32_t ni = g->num_nodes++;
+    node_t *nd = &g->nodes[ni];
+    nd->stamp_us = in->stamp_us;
+    nd->local_pose = pose;
+    nd->global_pose = rs_pose_compose(g->global_from_local, pose);
+    nd->odom = in->odom;
+    nd->has_odom = in->has_odom;
+    nd->first_point = g->points_used;
+    nd->num_points = n;
+    memcpy(&g->points[g->points_used], in->points, sizeof(rs_point2f_t) * n);
+    g->points_used += n;
+
+    to_world(in->points, n, pose, g->world_points);
+    for (int32_t slot = 0; slot < 2; ++slot) {
+        if (g->active_id[slot] < 0) continue;
+        uint32_t skipped = 0;
+        g->points_outside += rs_grid_insert(&g->active[slot], &g->tables, pose.x_m, pose.y_m, g->world_points, n,
+                                            g->touched, g->touched_cap, &skipped);
+        g->slots[slot].num_inserted++;
+    }
+    if (ni > 0) {
+        /* Consecutive nodes: the local SLAM motion, and (weaker) the odometry. */
+        const node_t *prev = &g->nodes[ni - 1];
+        add_edge(g, ni - 1, ni, rs_pose_between(prev->local_pose, pose), c->optimization.local_slam_translation_weight,
+                 c->optimization.local_slam_rotation_weight, 0, EDGE_CHAIN);
+        if (nd->has_odom && prev->has_odom && c->optimization.odometry_translation_weight > 0.0f) {
+            add_edge(g, ni - 1, ni, rs_pose_between(prev->odom, nd->odom), c->optimization.odometry_translation_weight,
+                     c->optimization.odometry_rotation_weight, 0, EDGE_ODOM);
+        }
+    }
+
+    /* Submap lifecycle: a new submap every num_range_data insertions; the older one finishes. */
+    uint32_t loops = 0;
+    int32_t ns = newer_slot(g);
+    if (g->slots[ns].num_inserted >= c->submaps.num_range_data) {
+        /* The older submap is dropped (its scans live on in the nodes); a new one starts here. */
+        start_submap(g, active_count(g) == 2 ? older_slot(g) : 1 - ns, pose);
+    }
+    if (c->optimization.optimize_every_n_nodes > 0) {
+        loops += search_loops(g, ni);
+        if (++g->nodes_since_optimization >= c->optimization.optimize_every_n_nodes) {
+            g->nodes_since_optimization = 0;
+            if (optimize(g, c->optimization.max_num_iterations) == RS_OK) {
+                nd = &g->nodes[ni];
+            }
+        }
+    }
+    res->inserted = 1;
+    res->node_index = ni;
+    res->pose_in_node = rs_pose_identity();
+    res->pose = g->nodes[ni].global_pose;
+    res->loop_closures_added = loops;
+    return 1;
+}
+
+rs_status_t rs_graph_finish(rs_graph_t *g)
+{
+    if (g->finished_trajectory) return RS_OK;
+    g->finished_trajectory = 1;
+    if (g->cfg.optimization.optimize_every_n_nodes == 0 || g->num_nodes == 0) return RS_OK;
+    return optimize(g, g->cfg.optimization.max_num_final_iterations);
+}
+
+uint32_t rs_graph_num_nodes(const rs_graph_t *g) { return g->num_nodes; }
+
+rs_status_t rs_graph_node(const rs_graph_t *g, uint32_t i, uint64_t *stamp_us, rs_pose2_t *pose)
+{
+    RS_VERIFY(i < g->num_nodes, RS_ERR_INVALID_ARG);
+    if (stamp_us) *stamp_us = g->nodes[i].stamp_us;
+    if (pose) *pose = g->nodes[i].global_pose;
+    return RS_OK;
+}
+
+rs_status_t rs_graph_map_bounds(const rs_graph_t *g, float res_m, uint32_t margin, rs_map_raster_t *r)
+{
+    rs_bounds_t b;
+    rs_bounds_reset(&b);
+    for (uint32_t i = 0; i < g->num_nodes; ++i) {
+        const node_t *nd = &g->nodes[i];
+        double c = cos(nd->global_pose.yaw_rad), s = sin(nd->global_pose.yaw_rad);
+        rs_bounds_extend(&b, nd->global_pose.x_m, nd->global_pose.y_m);
+        for (uint32_t k = 0; k < nd->num_points; ++k) {
+            const rs_point2f_t *p = &g->points[nd->first_point + k];
+            rs_bounds_extend(&b, nd->global_pose.x_m + c * p->x_m - s * p->y_m,
+                             nd->global_pose.y_m + s * p->x_m + c * p->y_m);
+        }
+    }
+    return rs_bounds_to_raster(&b, res_m, margin, r);
+}
+
+rs_status_t rs_graph_render_map(const rs_graph_t *g, rs_map_raster_t *r)
+{
+    rs_status_t st = rs_raster_begin(r);
+    if (st != RS_OK) return st;
+    for (uint32_t i = 0; i < g->num_nodes; ++i) {
+        const node_t *nd = &g->nodes[i];
+        rs_raster_add_scan(r, nd->global_pose, &g->points[nd->first_point], nd->num_points);
+    }
+    rs_raster_end(r);
+    return RS_OK;
+}
+
+void rs_graph_fill_stats(const rs_graph_t *g, rs_slam_stats_t *s)
+{
+    s->nodes = g->num_nodes;
+    s->submaps = g->num_submaps;
+    s->loop_closures = g->loop_closures;
+    s->loop_searches = g->loop_searches;
+    s->optimizations = g->optimizations;
+    s->points_outside_submap = g->points_outside;
+}

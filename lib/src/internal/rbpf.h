@@ -1,0 +1,20 @@
+/* Introspection of the RBPF front-end beyond the common contract (frontend.h), for tests and
+ * diagnostics. All O(1) except where noted; none changes the filter. */
+#ifndef RS_INTERNAL_RBPF_H
+#define RS_INTERNAL_RBPF_H
+
+#include "internal/frontend.h"
+
+/* Effective sample size 1 / sum(w^2) after the last filter update (particles before the first). */
+double rs_rbpf_neff(const rs_rbpf_t *f);
+
+/* Number of resamplings so far. */
+uint32_t rs_rbpf_resamples(const rs_rbpf_t *f);
+
+/* Index of the particle whose poses are the node list (highest accumulated log-likelihood). */
+uint32_t rs_rbpf_best(const rs_rbpf_t *f);
+
+/* Current pose of particle i; RS_ERR_INVALID_ARG for i out of range. */
+rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *pose);
+
+#endif

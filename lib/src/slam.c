@@ -1,0 +1,224 @@
+/* rs_slam: the range filter, the per-scan checks and counters, and dispatch to a front-end. */
+#include <math.h>
+#include <string.h>
+
+#include "internal/frontend.h"
+#include "internal/math2d.h"
+
+struct rs_slam {
+    rs_config_t cfg;
+    rs_range_filter_t filter;
+    rs_point2f_t *points;
+    rs_filter_counts_t counts;
+    union {
+        rs_graph_t *graph;
+        rs_hector_t *hector;
+        rs_rbpf_t *rbpf;
+    } fe;
+    uint32_t have_stamp;
+    uint64_t last_stamp_us;
+    rs_pose2_t current_pose;
+    uint64_t scans_in;
+    uint64_t scans_rejected;
+    uint64_t scans_motion_filtered;
+    uint32_t capacity_errors;
+    size_t arena_used;
+};
+
+static size_t frontend_bytes(const rs_config_t *cfg)
+{
+    switch (cfg->algorithm) {
+    case RS_ALGORITHM_GRAPH: return rs_graph_mem_required(cfg);
+    case RS_ALGORITHM_HECTOR: return rs_hector_mem_required(cfg);
+    case RS_ALGORITHM_RBPF: return rs_rbpf_mem_required(cfg);
+    default: return 0;
+    }
+}
+
+static rs_status_t carve_common(rs_slam_t *s, const rs_config_t *cfg, rs_arena_t *a)
+{
+    rs_status_t st = rs_range_filter_init(&s->filter, &cfg->filter, cfg->max_beams, a);
+    if (st != RS_OK) return st;
+    s->points = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
+    RS_VERIFY(s->points != NULL, RS_ERR_NO_MEMORY);
+    return RS_OK;
+}
+
+size_t rs_slam_mem_required(const rs_config_t *cfg)
+{
+    if (cfg == NULL || rs_config_validate(cfg, NULL) != RS_OK) return 0;
+    size_t fe = frontend_bytes(cfg);
+    if (fe == 0) return 0;
+    rs_arena_t a;
+    rs_slam_t scratch;
+    memset(&scratch, 0, sizeof scratch);
+    rs_arena_measure(&a);
+    if (rs_arena_alloc(&a, sizeof(rs_slam_t)) == NULL || carve_common(&scratch, cfg, &a) != RS_OK) return 0;
+    return a.used + fe + 2u * RS_ARENA_ALIGN;
+}
+
+rs_status_t rs_slam_init(rs_slam_t **out, const rs_config_t *cfg, void *arena, size_t arena_bytes)
+{
+    RS_VERIFY(out != NULL, RS_ERR_INVALID_ARG);
+    *out = NULL;
+    RS_VERIFY(cfg != NULL && arena != NULL, RS_ERR_INVALID_ARG);
+    RS_VERIFY(rs_config_validate(cfg, NULL) == RS_OK, RS_ERR_BAD_CONFIG);
+    size_t need = rs_slam_mem_required(cfg);
+    RS_VERIFY(need > 0, RS_ERR_BAD_CONFIG);
+    RS_VERIFY(arena_bytes >= need, RS_ERR_NO_MEMORY);
+    rs_arena_t a;
+    rs_arena_init(&a, arena, arena_bytes);
+    rs_slam_t *s = RS_ARENA_NEW(&a, rs_slam_t, 1);
+    RS_VERIFY(s != NULL, RS_ERR_NO_MEMORY);
+    s->cfg = *cfg;
+    rs_status_t st = carve_common(s, cfg, &a);
+    if (st == RS_OK) {
+        switch (cfg->algorithm) {
+        case RS_ALGORITHM_GRAPH: st = rs_graph_init(&s->fe.graph, cfg, &a); break;
+        case RS_ALGORITHM_HECTOR: st = rs_hector_init(&s->fe.hector, cfg, &a); break;
+        case RS_ALGORITHM_RBPF: st = rs_rbpf_init(&s->fe.rbpf, cfg, &a); break;
+        default: st = RS_ERR_BAD_CONFIG; break;
+        }
+    }
+    if (st != RS_OK) return st;
+    s->arena_used = a.used;
+    *out = s;
+    return RS_OK;
+}
+
+static int odom_is_valid(const rs_pose2_t *o)
+{
+    return o != NULL && isfinite(o->x_m) && isfinite(o->y_m) && isfinite(o->yaw_rad);
+}
+
+rs_status_t rs_slam_add_scan(rs_slam_t *s, const rs_scan_t *scan, const rs_pose2_t *odom,
+                             rs_scan_result_t *result)
+{
+    RS_VERIFY(s != NULL && scan != NULL, RS_ERR_INVALID_ARG);
+    RS_VERIFY(scan->num_beams == 0 || scan->range_m != NULL, RS_ERR_INVALID_ARG);
+    s->scans_in++;
+    if (s->have_stamp && scan->stamp_us < s->last_stamp_us) {
+        s->scans_rejected++;
+        return RS_ERR_TIME;
+    }
+    if (scan->num_beams > s->cfg.max_beams || (odom != NULL && !odom_is_valid(odom))) {
+        s->scans_rejected++;
+        return RS_ERR_BAD_INPUT;
+    }
+    /* Filter into a local count first: a refused scan must leave the counters as they were. */
+    rs_filter_counts_t counts;
+    memset(&counts, 0, sizeof counts);
+    rs_status_t n = rs_range_filter_apply(&s->filter, scan, s->points, &counts);
+    if (n < 0) {
+        s->scans_rejected++;
+        return n;
+    }
+    if (n < 3) {
+        s->scans_rejected++;
+        return RS_ERR_BAD_INPUT;
+    }
+    rs_frontend_input_t in;
+    in.stamp_us = scan->stamp_us;
+    in.points = s->points;
+    in.num_points = (uint32_t)n;
+    in.has_odom = odom != NULL;
+    in.odom = odom != NULL ? *odom : rs_pose_identity();
+    rs_scan_result_t local;
+    rs_scan_result_t *res = result != NULL ? result : &local;
+    rs_status_t st;
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: st = rs_graph_add(s->fe.graph, &in, res); break;
+    case RS_ALGORITHM_HECTOR: st = rs_hector_add(s->fe.hector, &in, res); break;
+    default: st = rs_rbpf_add(s->fe.rbpf, &in, res); break;
+    }
+    if (st < 0) {
+        s->scans_rejected++;
+        if (st == RS_ERR_CAPACITY) s->capacity_errors++;
+        return st;
+    }
+    s->counts.beams_in += counts.beams_in;
+    s->counts.invalid += counts.invalid;
+    s->counts.out_of_range += counts.out_of_range;
+    s->counts.low_amplitude += counts.low_amplitude;
+    s->counts.flying_pixel += counts.flying_pixel;
+    s->counts.voxel_merged += counts.voxel_merged;
+    if (st == 0) s->scans_motion_filtered++;
+    s->have_stamp = 1;
+    s->last_stamp_us = scan->stamp_us;
+    s->current_pose = res->pose;
+    return st;
+}
+
+rs_status_t rs_slam_finish(rs_slam_t *s)
+{
+    RS_VERIFY(s != NULL, RS_ERR_INVALID_ARG);
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: return rs_graph_finish(s->fe.graph);
+    case RS_ALGORITHM_HECTOR: return rs_hector_finish(s->fe.hector);
+    default: return rs_rbpf_finish(s->fe.rbpf);
+    }
+}
+
+void rs_slam_get_stats(const rs_slam_t *s, rs_slam_stats_t *st)
+{
+    RS_ASSERT(s != NULL && st != NULL);
+    memset(st, 0, sizeof *st);
+    st->scans_in = s->scans_in;
+    st->scans_rejected = s->scans_rejected;
+    st->scans_motion_filtered = s->scans_motion_filtered;
+    st->beams_in = s->counts.beams_in;
+    st->beams_invalid = s->counts.invalid;
+    st->beams_out_of_range = s->counts.out_of_range;
+    st->beams_low_amplitude = s->counts.low_amplitude;
+    st->beams_flying_pixel = s->counts.flying_pixel;
+    st->beams_voxel_merged = s->counts.voxel_merged;
+    st->capacity_errors = s->capacity_errors;
+    st->arena_used_bytes = s->arena_used;
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: rs_graph_fill_stats(s->fe.graph, st); break;
+    case RS_ALGORITHM_HECTOR: rs_hector_fill_stats(s->fe.hector, st); break;
+    default: rs_rbpf_fill_stats(s->fe.rbpf, st); break;
+    }
+}
+
+rs_pose2_t rs_slam_current_pose(const rs_slam_t *s) { return s->current_pose; }
+
+uint32_t rs_slam_num_nodes(const rs_slam_t *s)
+{
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: return rs_graph_num_nodes(s->fe.graph);
+    case RS_ALGORITHM_HECTOR: return rs_hector_num_nodes(s->fe.hector);
+    default: return rs_rbpf_num_nodes(s->fe.rbpf);
+    }
+}
+
+rs_status_t rs_slam_node(const rs_slam_t *s, uint32_t i, uint64_t *stamp_us, rs_pose2_t *pose)
+{
+    RS_VERIFY(s != NULL, RS_ERR_INVALID_ARG);
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: return rs_graph_node(s->fe.graph, i, stamp_us, pose);
+    case RS_ALGORITHM_HECTOR: return rs_hector_node(s->fe.hector, i, stamp_us, pose);
+    default: return rs_rbpf_node(s->fe.rbpf, i, stamp_us, pose);
+    }
+}
+
+rs_status_t rs_slam_map_bounds(const rs_slam_t *s, float resolution_m, uint32_t margin_cells,
+                               rs_map_raster_t *raster)
+{
+    RS_VERIFY(s != NULL && raster != NULL && resolution_m > 0.0f, RS_ERR_INVALID_ARG);
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: return rs_graph_map_bounds(s->fe.graph, resolution_m, margin_cells, raster);
+    case RS_ALGORITHM_HECTOR: return rs_hector_map_bounds(s->fe.hector, resolution_m, margin_cells, raster);
+    default: return rs_rbpf_map_bounds(s->fe.rbpf, resolution_m, margin_cells, raster);
+    }
+}
+
+rs_status_t rs_slam_render_map(const rs_slam_t *s, rs_map_raster_t *raster)
+{
+    RS_VERIFY(s != NULL && raster != NULL, RS_ERR_INVALID_ARG);
+    switch (s->cfg.algorithm) {
+    case RS_ALGORITHM_GRAPH: return rs_graph_render_map(s->fe.graph, raster);
+    case RS_ALGORITHM_HECTOR: return rs_hector_render_map(s->fe.hector, raster);
+    default: return rs_rbpf_render_map(s->fe.rbpf, raster);
+    }
+}

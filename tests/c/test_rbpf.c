@@ -1,0 +1,332 @@
+/* RBPF front-end through the internal contract: tracking on a synthetic loop with drifting
+ * odometry, the motion model's spread, selective resampling, seeded determinism, no heap after
+ * init, arena/time/capacity refusals, anchoring of motion-filtered scans. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "fe_world.h"
+#include "internal/rbpf.h"
+
+/* Heap calls are counted while g_counting is set (linked with --wrap=malloc,...). */
+static uint32_t g_counting, g_heap_calls;
+void *__real_malloc(size_t size);
+void *__real_calloc(size_t n, size_t size);
+void *__real_realloc(void *p, size_t size);
+void __real_free(void *p);
+void *__wrap_malloc(size_t size) { g_heap_calls += g_counting; return __real_malloc(size); }
+void *__wrap_calloc(size_t n, size_t size) { g_heap_calls += g_counting; return __real_calloc(n, size); }
+void *__wrap_realloc(void *p, size_t size) { g_heap_calls += g_counting; return __real_realloc(p, size); }
+void __wrap_free(void *p) { g_heap_calls += g_counting && p != NULL; __real_free(p); }
+
+#define LOOP_FRAMES 216u /* one loop (about 21.6 m) at 10 cm per scan */
+static fe_frame_t g_frames[LOOP_FRAMES];
+
+typedef struct rbpf_run {
+    void *buf;
+    rs_arena_t arena;
+    rs_rbpf_t *f;
+} rbpf_run_t;
+
+static rs_config_t test_config(uint32_t particles, uint32_t seed)
+{
+    rs_config_t cfg;
+    rs_config_default(&cfg);
+    cfg.algorithm = RS_ALGORITHM_RBPF;
+    cfg.seed = seed;
+    cfg.rbpf.particles = particles;
+    cfg.rbpf.map_size_cells = 400; /* 20 m at 5 cm: the 14 x 10 m room around the start */
+    cfg.rbpf.linear_update_m = 0.5f;
+    cfg.max_beams = FE_BEAMS;
+    cfg.max_nodes = 512;
+    return cfg;
+}
+
+static void run_open(rbpf_run_t *r, const rs_config_t *cfg)
+{
+    size_t need = rs_rbpf_mem_required(cfg);
+    assert_true(need > 0);
+    r->buf = aligned_alloc(RS_ARENA_ALIGN, (need + RS_ARENA_ALIGN - 1) / RS_ARENA_ALIGN * RS_ARENA_ALIGN);
+    assert_non_null(r->buf);
+    rs_arena_init(&r->arena, r->buf, need);
+    assert_int_equal(rs_rbpf_init(&r->f, cfg, &r->arena), RS_OK);
+    assert_int_equal(r->arena.used, need);
+}
+
+static void run_close(rbpf_run_t *r) { free(r->buf); }
+
+/* Feeds frames [from, to); returns the number inserted as nodes. */
+static uint32_t feed(rbpf_run_t *r, uint32_t from, uint32_t to, uint32_t with_odom)
+{
+    uint32_t nodes = 0;
+    for (uint32_t k = from; k < to; ++k) {
+        rs_frontend_input_t in = fe_input(&g_frames[k], with_odom);
+        rs_scan_result_t res;
+        rs_status_t st = rs_rbpf_add(r->f, &in, &res);
+        assert_true(st == 0 || st == 1);
+        nodes += (uint32_t)st;
+        /* Every scan is anchored: node pose (best particle) composed with pose_in_node. */
+        rs_pose2_t node;
+        assert_int_equal(rs_rbpf_node(r->f, res.node_index, NULL, &node), RS_OK);
+        rs_pose2_t back = rs_pose_compose(node, res.pose_in_node);
+        assert_true(fabs(back.x_m - res.pose.x_m) < 1e-9 && fabs(back.y_m - res.pose.y_m) < 1e-9);
+    }
+    return nodes;
+}
+
+static void node_errors(const rbpf_run_t *r, double *max_pos, double *mean_pos)
+{
+    uint32_t n = rs_rbpf_num_nodes(r->f);
+    double sum = 0.0;
+    *max_pos = 0.0;
+    for (uint32_t i = 0; i < n; ++i) {
+        uint64_t stamp;
+        rs_pose2_t p;
+        assert_int_equal(rs_rbpf_node(r->f, i, &stamp, &p), RS_OK);
+        const rs_pose2_t t = g_frames[stamp / 100000u].truth;
+        double e = hypot(p.x_m - t.x_m, p.y_m - t.y_m);
+        sum += e;
+        if (e > *max_pos) *max_pos = e;
+    }
+    *mean_pos = sum / n;
+}
+
+static void test_rbpf_tracks_loop_with_drifting_odometry(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    assert_true(fe_odom_max_error(g_frames, LOOP_FRAMES) > 1.0);
+    rs_config_t cfg = test_config(15, 1);
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    uint32_t nodes = feed(&r, 0, LOOP_FRAMES, 1);
+    /* About 21.6 m of travel at one update per 0.5 m (or per 0.5 rad of turn). */
+    assert_true(nodes >= 38 && nodes <= 48);
+    assert_int_equal(rs_rbpf_num_nodes(r.f), nodes);
+    double max_pos, mean_pos;
+    node_errors(&r, &max_pos, &mean_pos);
+    assert_true(max_pos < 0.08);
+    assert_true(mean_pos < 0.04);
+    rs_slam_stats_t st;
+    memset(&st, 0, sizeof st);
+    rs_rbpf_fill_stats(r.f, &st);
+    assert_int_equal(st.nodes, nodes);
+    assert_true(rs_rbpf_neff(r.f) >= 1.0 && rs_rbpf_neff(r.f) <= 15.0);
+    run_close(&r);
+}
+
+static void test_rbpf_motion_model_spreads_as_gmapping(void **state)
+{
+    (void)state;
+    enum { N = 1000 };
+    rs_config_t cfg = test_config(N, 9);
+    cfg.rbpf.map_size_cells = 64;
+    cfg.rbpf.linear_update_m = 10.0f;
+    cfg.rbpf.angular_update_rad = 6.0f;
+    cfg.max_nodes = 16;
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    static rs_point2f_t ring[32];
+    for (int k = 0; k < 32; ++k) {
+        ring[k].x_m = (float)cos(k * RS_PI / 16.0);
+        ring[k].y_m = (float)sin(k * RS_PI / 16.0);
+    }
+    rs_frontend_input_t in = {0, ring, 32, {0.0, 0.0, 0.0}, 1};
+    rs_scan_result_t res;
+    assert_int_equal(rs_rbpf_add(r.f, &in, &res), 1);
+    /* One odometry step of 1 m straight ahead: sigma_x = srr, sigma_y = 0.3 srr, sigma_yaw = srt. */
+    in.stamp_us = 1000;
+    in.odom.x_m = 1.0;
+    assert_int_equal(rs_rbpf_add(r.f, &in, &res), 0);
+    double sx = 0, sy = 0, st = 0, sxx = 0, syy = 0, stt = 0;
+    for (uint32_t i = 0; i < N; ++i) {
+        rs_pose2_t p;
+        assert_int_equal(rs_rbpf_particle_pose(r.f, i, &p), RS_OK);
+        sx += p.x_m; sy += p.y_m; st += p.yaw_rad;
+        sxx += p.x_m * p.x_m; syy += p.y_m * p.y_m; stt += p.yaw_rad * p.yaw_rad;
+    }
+    double mx = sx / N, my = sy / N, mt = st / N;
+    double dx = sqrt(sxx / N - mx * mx), dy = sqrt(syy / N - my * my), dt = sqrt(stt / N - mt * mt);
+    assert_true(fabs(mx - 1.0) < 0.015 && fabs(my) < 0.01 && fabs(mt) < 0.03);
+    assert_true(dx > 0.09 && dx < 0.11);
+    assert_true(dy > 0.027 && dy < 0.033);
+    assert_true(dt > 0.18 && dt < 0.22);
+    assert_int_equal(rs_rbpf_particle_pose(r.f, N, &(rs_pose2_t){0}), RS_ERR_INVALID_ARG);
+    run_close(&r);
+}
+
+static void test_rbpf_resamples_only_below_threshold(void **state)
+{
+    (void)state;
+    enum { N = 60 };
+    fe_make_run(g_frames, N, 0.1, 2, 0.03);
+    rs_config_t cfg = test_config(8, 3);
+    cfg.rbpf.resample_threshold = 0.0f;
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    uint32_t nodes = feed(&r, 0, N, 1);
+    assert_true(nodes > 8);
+    assert_int_equal(rs_rbpf_resamples(r.f), 0);
+    run_close(&r);
+
+    cfg.rbpf.resample_threshold = 1.0f; /* Neff < N after every update with distinct weights */
+    run_open(&r, &cfg);
+    assert_int_equal(feed(&r, 0, N, 1), nodes);
+    assert_int_equal(rs_rbpf_resamples(r.f), nodes - 1u);
+    run_close(&r);
+}
+
+static void collect_nodes(const rbpf_run_t *r, rs_pose2_t *out, uint32_t n)
+{
+    assert_int_equal(rs_rbpf_num_nodes(r->f), n);
+    for (uint32_t i = 0; i < n; ++i) {
+        assert_int_equal(rs_rbpf_node(r->f, i, NULL, &out[i]), RS_OK);
+    }
+}
+
+static void test_rbpf_seed_decides_poses(void **state)
+{
+    (void)state;
+    enum { N = 80 };
+    fe_make_run(g_frames, N, 0.1, 3, 0.03);
+    static rs_pose2_t a[N], b[N], c[N];
+    uint32_t nodes = 0;
+    const uint32_t seeds[3] = {11, 11, 12};
+    rs_pose2_t *outs[3] = {a, b, c};
+    for (int pass = 0; pass < 3; ++pass) {
+        rs_config_t cfg = test_config(8, seeds[pass]);
+        rbpf_run_t r;
+        run_open(&r, &cfg);
+        uint32_t got = feed(&r, 0, N, 1);
+        if (pass == 0) nodes = got;
+        assert_int_equal(got, nodes);
+        collect_nodes(&r, outs[pass], nodes);
+        run_close(&r);
+    }
+    assert_memory_equal(a, b, sizeof(rs_pose2_t) * nodes);
+    assert_memory_not_equal(a, c, sizeof(rs_pose2_t) * nodes);
+}
+
+static void test_rbpf_does_not_allocate_after_init(void **state)
+{
+    (void)state;
+    enum { N = 60 };
+    fe_make_run(g_frames, N, 0.1, 4, 0.03);
+    rs_config_t cfg = test_config(8, 5);
+    cfg.rbpf.resample_threshold = 1.0f; /* exercise the copies too */
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    rs_map_raster_t ras;
+    memset(&ras, 0, sizeof ras);
+    g_heap_calls = 0;
+    g_counting = 1;
+    uint32_t ok = 0;
+    for (uint32_t k = 0; k < N; ++k) {
+        rs_frontend_input_t in = fe_input(&g_frames[k], 1);
+        rs_scan_result_t res;
+        rs_status_t st = rs_rbpf_add(r.f, &in, &res);
+        ok += st == 0 || st == 1;
+    }
+    ok += rs_rbpf_finish(r.f) == RS_OK;
+    ok += rs_rbpf_map_bounds(r.f, 0.05f, 2, &ras) == RS_OK;
+    g_counting = 0;
+    assert_int_equal(ok, N + 2);
+    assert_int_equal(g_heap_calls, 0);
+    assert_true(rs_rbpf_resamples(r.f) > 0);
+    run_close(&r);
+}
+
+static void test_rbpf_memory_grows_per_particle_and_refuses_short_arena(void **state)
+{
+    (void)state;
+    rs_config_t cfg = test_config(10, 1);
+    size_t ten = rs_rbpf_mem_required(&cfg);
+    cfg.rbpf.particles = 20;
+    size_t twenty = rs_rbpf_mem_required(&cfg);
+    /* Per particle: an int8 map of 400 x 400 and 512 node poses, plus its share of the small
+     * per-particle arrays (weights, counts, the particle record), each 16-byte aligned. */
+    size_t per_particle = 400u * 400u + 512u * sizeof(rs_pose2_t);
+    assert_true(twenty - ten >= 10u * per_particle);
+    assert_true(twenty - ten <= 10u * (per_particle + 32u + 128u) + 48u);
+
+    void *buf = aligned_alloc(RS_ARENA_ALIGN, (twenty + RS_ARENA_ALIGN) / RS_ARENA_ALIGN * RS_ARENA_ALIGN);
+    rs_arena_t a;
+    rs_rbpf_t *f = (rs_rbpf_t *)buf;
+    rs_arena_init(&a, buf, twenty - 1);
+    assert_int_equal(rs_rbpf_init(&f, &cfg, &a), RS_ERR_NO_MEMORY);
+    assert_null(f);
+    assert_int_equal(a.used, 0);
+    rs_arena_init(&a, buf, twenty);
+    assert_int_equal(rs_rbpf_init(&f, &cfg, &a), RS_OK);
+    assert_int_equal(a.used, twenty);
+    cfg.rbpf.particles = 0;
+    assert_int_equal(rs_rbpf_mem_required(&cfg), 0);
+    free(buf);
+}
+
+static void test_rbpf_refuses_time_going_backwards_and_keeps_state(void **state)
+{
+    (void)state;
+    enum { N = 50 };
+    fe_make_run(g_frames, N, 0.1, 5, 0.03);
+    rs_config_t cfg = test_config(8, 7);
+    static rs_pose2_t ref[N], got[N];
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    uint32_t nodes = feed(&r, 0, N, 1);
+    collect_nodes(&r, ref, nodes);
+    run_close(&r);
+
+    run_open(&r, &cfg);
+    feed(&r, 0, 23, 1);
+    uint32_t before = rs_rbpf_num_nodes(r.f);
+    rs_frontend_input_t bad = fe_input(&g_frames[30], 1);
+    bad.stamp_us = g_frames[22].stamp_us - 1;
+    rs_scan_result_t res;
+    assert_int_equal(rs_rbpf_add(r.f, &bad, &res), RS_ERR_TIME);
+    rs_frontend_input_t empty = fe_input(&g_frames[23], 1);
+    empty.num_points = 0;
+    assert_int_equal(rs_rbpf_add(r.f, &empty, &res), RS_ERR_BAD_INPUT);
+    assert_int_equal(rs_rbpf_num_nodes(r.f), before);
+    feed(&r, 23, N, 1);
+    collect_nodes(&r, got, nodes);
+    assert_memory_equal(ref, got, sizeof(rs_pose2_t) * nodes);
+    run_close(&r);
+}
+
+static void test_rbpf_refuses_updates_when_node_pool_full(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, 20, 0.1, 6, 0.03);
+    rs_config_t cfg = test_config(4, 1);
+    cfg.max_nodes = 16;
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    /* Without odometry every scan is a filter update. */
+    assert_int_equal(feed(&r, 0, 16, 0), 16);
+    rs_frontend_input_t in = fe_input(&g_frames[16], 0);
+    rs_scan_result_t res;
+    assert_int_equal(rs_rbpf_add(r.f, &in, &res), RS_ERR_CAPACITY);
+    assert_int_equal(rs_rbpf_num_nodes(r.f), 16);
+    run_close(&r);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_rbpf_tracks_loop_with_drifting_odometry),
+        cmocka_unit_test(test_rbpf_motion_model_spreads_as_gmapping),
+        cmocka_unit_test(test_rbpf_resamples_only_below_threshold),
+        cmocka_unit_test(test_rbpf_seed_decides_poses),
+        cmocka_unit_test(test_rbpf_does_not_allocate_after_init),
+        cmocka_unit_test(test_rbpf_memory_grows_per_particle_and_refuses_short_arena),
+        cmocka_unit_test(test_rbpf_refuses_time_going_backwards_and_keeps_state),
+        cmocka_unit_test(test_rbpf_refuses_updates_when_node_pool_full),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,54 @@
+"""The pure parts of bench-algorithms (PGM reading, wall thickness) and the front-ends' tuning spaces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rangeslam.bench_algorithms import Row, read_pgm, table, wall_thickness_m
+from rangeslam.errors import InputError
+from rangeslam.tuning.space import load_space
+
+
+def write_pgm(path: Path, cells: np.ndarray, comment: bool = True) -> None:
+    header = b"P5\n" + (b"# made by a test\n" if comment else b"") + f"{cells.shape[1]} {cells.shape[0]}\n255\n".encode()
+    path.write_bytes(header + cells.astype(np.uint8).tobytes())
+
+
+def test_read_pgm_round_trips_with_comment(tmp_path: Path) -> None:
+    cells = np.arange(12, dtype=np.uint8).reshape(3, 4)
+    write_pgm(tmp_path / "m.pgm", cells)
+    assert np.array_equal(read_pgm(tmp_path / "m.pgm"), cells)
+
+
+def test_read_pgm_refuses_ascii(tmp_path: Path) -> None:
+    (tmp_path / "a.pgm").write_bytes(b"P2\n2 1\n255\n0 0\n")
+    with pytest.raises(InputError):
+        read_pgm(tmp_path / "a.pgm")
+
+
+def test_wall_thickness_of_a_two_cell_wall() -> None:
+    cells = np.full((20, 60), 254, dtype=np.uint8)
+    cells[5:7, 5:55] = 0  # 50 x 2 cells at 5 cm: area 100, perimeter 2 * (50 + 2) = 104
+    assert wall_thickness_m(cells, 0.05) == pytest.approx(2 * 100 * 0.05 / 104)
+    cells[5:9, 5:55] = 0  # four cells thick: thicker
+    assert wall_thickness_m(cells, 0.05) == pytest.approx(2 * 200 * 0.05 / 108)
+    assert wall_thickness_m(np.full((4, 4), 254, dtype=np.uint8), 0.05) is None
+
+
+def test_table_marks_errors_and_missing_values() -> None:
+    text = table([Row("rbpf", "intel", {}, wall_time_s=1.5, arena_bytes=2_000_000, ate_rmse_m=0.125),
+                  Row("hector", "aces", {}, error="boom")])
+    lines = text.splitlines()
+    assert lines[2].split()[:5] == ["rbpf", "intel", "1.50", "-", "2.0"]
+    assert "0.125" in lines[2]
+    assert lines[3].endswith("ERROR boom")
+
+
+@pytest.mark.parametrize("name, algorithm, dim", [("hector", 1, 8), ("rbpf", 2, 13)])
+def test_front_end_spaces_load_with_their_algorithm(name: str, algorithm: int, dim: int) -> None:
+    space = load_space(name)
+    assert space.fixed == {"algorithm": algorithm}
+    assert space.dim == dim
+    assert all(n.startswith(name + ".") or n in ("max_range", "min_range") for n in space.names)
