@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cmocka.h>
@@ -271,6 +272,51 @@ static void test_capture_reader_resyncs_after_a_damaged_length(void **state)
     assert_int_equal(rs_capture_reader_feed(&r, file, n, &used, &rec), RS_ERR_VERSION);
 }
 
+/* replay:// keeps the recorded stamps; with ?pace=1 it also keeps their spacing. */
+static void test_replay_keeps_stamps_and_paces_on_request(void **state)
+{
+    (void)state;
+    char path[] = "/tmp/rs_replay_XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    uint8_t file[256];
+    size_t n = RS_CAPTURE_FILE_HEADER;
+    rs_capture_file_header(file);
+    const uint8_t d[2] = {0x54, 0x2C};
+    for (int k = 0; k < 3; k++) {
+        n += (size_t)rs_capture_encode_record(5000000u + 30000u * (uint64_t)k, RS_UNIT_STREAM, 0, d, 2, file + n,
+                                              sizeof file - n);
+    }
+    n += (size_t)rs_capture_encode_record(9000000u, RS_UNIT_STREAM, RS_CAPTURE_TX, d, 1, file + n, sizeof file - n);
+    assert_int_equal(write(fd, file, n), (ssize_t)n);
+    close(fd);
+    for (int pace = 0; pace < 2; pace++) {
+        char url[64];
+        snprintf(url, sizeof url, "replay://%s%s", path, pace ? "?pace=1" : "");
+        rs_transport_t t;
+        assert_int_equal(rs_transport_open(&t, url), RS_OK);
+        struct timespec a, b;
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        uint64_t stamps[3];
+        for (int k = 0; k < 3; k++) {
+            uint8_t buf[8];
+            assert_int_equal(rs_transport_read(&t, buf, sizeof buf, 0, &stamps[k]), 2);
+        }
+        uint8_t buf[8];
+        uint64_t st;
+        assert_int_equal(rs_transport_read(&t, buf, sizeof buf, 0, &st), 0); /* the TX record is not replayed */
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        rs_transport_close(&t);
+        assert_int_equal(stamps[0], 5000000u);
+        assert_int_equal(stamps[2], 5060000u);
+        double ms = (double)(b.tv_sec - a.tv_sec) * 1e3 + (double)(b.tv_nsec - a.tv_nsec) * 1e-6;
+        if (pace) {
+            assert_true(ms >= 59.0); /* 60 ms of recorded spacing, never less */
+        }
+    }
+    unlink(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -279,6 +325,7 @@ int main(void)
         cmocka_unit_test(test_isotp_sniffer_counts_broken_transfers),
         cmocka_unit_test(test_urls_parse_and_refuse),
         cmocka_unit_test(test_capture_reader_resyncs_after_a_damaged_length),
+        cmocka_unit_test(test_replay_keeps_stamps_and_paces_on_request),
     };
     return cmocka_run_group_tests_name("drivers CAN and replay", tests, NULL, NULL);
 }

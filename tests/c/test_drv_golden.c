@@ -239,6 +239,42 @@ static void test_itof_golden_values(void **state)
     }
 }
 
+/* A mixed pixel between a wall at 2 m and one at 1 m is dropped and counted; edges are kept. */
+static void test_itof_rejects_a_flying_pixel_and_counts_it(void **state)
+{
+    (void)state;
+    const uint16_t depth[8] = {2000, 2000, 2000, 1400, 1000, 1000, 1000, 1000};
+    uint8_t frame[RS_ITOF_HEADER_BYTES + 8 * 4 + RS_ITOF_TRAILER_BYTES];
+    rs_itof_frame_header_t h = {8, 1, RS_ITOF_FORMAT_DEPTH_AMP, 0, 0, 4.0f, 3.5f, 0.0f};
+    rs_itof_encode_header(&h, frame);
+    uint8_t *px = frame + RS_ITOF_HEADER_BYTES;
+    for (int u = 0; u < 8; u++) {
+        px[4 * u] = (uint8_t)depth[u];
+        px[4 * u + 1] = (uint8_t)(depth[u] >> 8);
+        px[4 * u + 2] = 100;
+        px[4 * u + 3] = 0;
+    }
+    uint32_t sums[2] = {0, 0};
+    rs_itof_checksum_update(sums, px, 32);
+    for (int b = 0; b < 8; b++) {
+        px[32 + b] = (uint8_t)(sums[b / 4] >> (8 * (b % 4)));
+    }
+    rs_itof_t *p = malloc(sizeof *p);
+    rs_itof_init(p, NULL);
+    size_t used;
+    assert_int_equal(rs_itof_feed(p, frame, sizeof frame, 77, &used), 1);
+    assert_int_equal(used, sizeof frame);
+    rs_scan_t s;
+    rs_itof_get_scan(p, &s);
+    assert_int_equal(s.stamp_us, 77);
+    assert_true(isnan(s.range_m[7 - 3]));
+    assert_int_equal(p->pix.pixels_flying, 1);
+    double x2 = (2 - 3.5) / 4.0, x4 = (4 - 3.5) / 4.0;
+    assert_float_equal(s.range_m[7 - 2], (float)(2.0 * sqrt(1 + x2 * x2)), 1e-5);
+    assert_float_equal(s.range_m[7 - 4], (float)(1.0 * sqrt(1 + x4 * x4)), 1e-5);
+    free(p);
+}
+
 /* Every prefix: no crash, and exactly the packets complete in the prefix decode. */
 static void test_truncation_at_every_length_decodes_the_complete_packets(void **state)
 {
@@ -406,6 +442,7 @@ int main(void)
         cmocka_unit_test(test_ydlidar_golden_values),
         cmocka_unit_test(test_can_goldens_values),
         cmocka_unit_test(test_itof_golden_values),
+        cmocka_unit_test(test_itof_rejects_a_flying_pixel_and_counts_it),
         cmocka_unit_test(test_truncation_at_every_length_decodes_the_complete_packets),
         cmocka_unit_test(test_bit_flip_at_every_position_loses_one_packet_and_is_counted),
         cmocka_unit_test(test_chunking_does_not_change_the_result),

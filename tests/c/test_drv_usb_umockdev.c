@@ -172,6 +172,13 @@ int main(int argc, char **argv)
 #else
     if (!getenv("RS_UNDER_UMOCKDEV")) {
         setenv("RS_UNDER_UMOCKDEV", "1", 1);
+#if defined(__SANITIZE_ADDRESS__)
+        /* the preload library comes before the ASan runtime; tell ASan that is intended */
+        char opts[512];
+        const char *old = getenv("ASAN_OPTIONS");
+        snprintf(opts, sizeof opts, "%s%sverify_asan_link_order=0", old ? old : "", old ? ":" : "");
+        setenv("ASAN_OPTIONS", opts, 1);
+#endif
         execlp("umockdev-wrapper", "umockdev-wrapper", argv[0], (char *)NULL);
         printf("[  SKIPPED ] drivers HIL usb: umockdev-wrapper not found (apt-get install umockdev)\n");
         return 0;

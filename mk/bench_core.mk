@@ -1,0 +1,6 @@
+# Benchmarks of the graph core on the shared Radish logs (skipped with a message when absent).
+BENCH_TARGETS += bench-core
+
+.PHONY: bench-core
+bench-core: .venv/.stamp build ## graph core on the Radish logs: scans/s, arena, ATE vs baselines
+	@RANGESLAM_BIN_DIR=$(abspath $(BUILD)/bin) $(PY) -m rangeslam.bench_core --json $(BUILD)/bench-core.json
