@@ -38,7 +38,10 @@ static size_t level_dim(uint32_t d, uint32_t k) { return ((size_t)d + (1u << k) 
 size_t rs_grid8_pyramid_bytes(uint32_t w, uint32_t h, uint32_t levels)
 {
     size_t total = 0;
-    for (uint32_t k = 1; k <= levels; ++k) total += (level_dim(w, k) * level_dim(h, k) + 15u) & ~(size_t)15u;
+    for (uint32_t k = 0; k <= levels; ++k) {
+        size_t cells = (level_dim(w, k) * level_dim(h, k) + 15u) & ~(size_t)15u;
+        total += k == 0 ? cells : 2u * cells; /* level k and its 2x2 bound; bound[0] for level 0 */
+    }
     return total;
 }
 
@@ -63,6 +66,24 @@ void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem)
             }
         }
         g->level[k] = out;
+        mem += (w * h + 15u) & ~(size_t)15u;
+    }
+    for (uint32_t k = 0; k <= levels; ++k) {
+        size_t w = level_dim(g->width, k), h = level_dim(g->height, k);
+        const uint8_t *lv = g->level[k];
+        uint8_t *out = mem;
+        for (size_t y = 0; y < h; ++y) {
+            for (size_t x = 0; x < w; ++x) {
+                uint8_t m = lv[y * w + x];
+                if (x + 1 < w && lv[y * w + x + 1] > m) m = lv[y * w + x + 1];
+                if (y + 1 < h) {
+                    if (lv[(y + 1) * w + x] > m) m = lv[(y + 1) * w + x];
+                    if (x + 1 < w && lv[(y + 1) * w + x + 1] > m) m = lv[(y + 1) * w + x + 1];
+                }
+                out[y * w + x] = m;
+            }
+        }
+        g->bound[k] = out;
         mem += (w * h + 15u) & ~(size_t)15u;
     }
 }
@@ -95,21 +116,29 @@ static inline uint8_t block_at(const rs_grid8_t *g, uint32_t k, int32_t bx, int3
     return g->level[k][(size_t)by * (size_t)w + (size_t)bx];
 }
 
-/* Upper bound (exact at level 0) of the mean probability over offsets [dx, dx+2^k) x [dy, dy+2^k). */
+/* Upper bound (exact at level 0) of the mean probability over offsets [dx, dx+2^k) x [dy, dy+2^k):
+ * a point's box of cells spans at most two level-k blocks per axis, which bound[k] covers. */
 static float score_level(const rs_grid8_t *g, const int32_t *cells, uint32_t n, int32_t k, int32_t dx, int32_t dy)
 {
     uint32_t sum = 0;
-    const int32_t span = (1 << k) - 1;
+    const int32_t w = (int32_t)level_dim(g->width, (uint32_t)k), h = (int32_t)level_dim(g->height, (uint32_t)k);
+    const uint8_t *table = k == 0 ? g->level[0] : g->bound[k];
     for (uint32_t i = 0; i < n; ++i) {
+        /* Blocks at -1 still reach into the grid through their right/upper neighbour. */
         int32_t x = cells[2 * i] + dx, y = cells[2 * i + 1] + dy;
-        int32_t x0 = x >> k, y0 = y >> k, x1 = (x + span) >> k, y1 = (y + span) >> k;
-        uint8_t m = block_at(g, (uint32_t)k, x0, y0), v;
-        if (x1 != x0 && (v = block_at(g, (uint32_t)k, x1, y0)) > m) m = v;
-        if (y1 != y0) {
-            if ((v = block_at(g, (uint32_t)k, x0, y1)) > m) m = v;
-            if (x1 != x0 && (v = block_at(g, (uint32_t)k, x1, y1)) > m) m = v;
+        int32_t bx = x >> k, by = y >> k;
+        if (bx >= 0 && by >= 0 && bx < w && by < h) {
+            sum += table[(size_t)by * (size_t)w + (size_t)bx];
+        } else if (k > 0 && bx >= -1 && by >= -1 && bx < w && by < h) {
+            /* Just left of or below the grid: the box still reaches the first row or column. */
+            const int32_t span = (1 << k) - 1;
+            int32_t x1 = (x + span) >> k, y1 = (y + span) >> k;
+            uint8_t m = block_at(g, (uint32_t)k, bx, by), v;
+            if ((v = block_at(g, (uint32_t)k, x1, by)) > m) m = v;
+            if ((v = block_at(g, (uint32_t)k, bx, y1)) > m) m = v;
+            if ((v = block_at(g, (uint32_t)k, x1, y1)) > m) m = v;
+            sum += m;
         }
-        sum += m;
     }
     return (float)sum / (255.0f * (float)n);
 }

@@ -353,8 +353,8 @@ rs_pose2_t rs_multires_search(const rs_grid_t *g, const rs_point2f_t *points, ui
     int32_t nang = (int32_t)ceil(angular_window_rad / coarse_step);
     if (nang > 0) coarse_step = angular_window_rad / nang;
     const uint32_t stride = n > 96 ? n / 96 : 1;
-    enum { TOP = 5 };
-    float top_score[TOP] = {-1.0f, -1.0f, -1.0f, -1.0f, -1.0f};
+    enum { TOP = 3 };
+    float top_score[TOP] = {-1.0f, -1.0f, -1.0f};
     int32_t top_a[TOP] = {0}, top_x[TOP] = {0}, top_y[TOP] = {0};
     for (int32_t a = -nang; a <= nang; ++a) {
         double yaw = prior.yaw_rad + a * coarse_step;
@@ -380,8 +380,9 @@ rs_pose2_t rs_multires_search(const rs_grid_t *g, const rs_point2f_t *points, ui
     /* Fine: every cell of the best coarse boxes, angles within one coarse step. */
     double reach = max_point_range(points, n);
     double fine_step = rs_angular_step(res, reach < 8.0 ? reach : 8.0);
-    int32_t nfine = (int32_t)ceil(coarse_step / fine_step);
-    if (nfine > 0) fine_step = coarse_step / nfine;
+    /* Fine angles cover half a coarse step either side; the refinement that follows does the rest. */
+    int32_t nfine = (int32_t)ceil(0.5 * coarse_step / fine_step);
+    if (nfine > 0) fine_step = 0.5 * coarse_step / nfine;
     float best = -1.0f, best_raw = 0.0f;
     rs_pose2_t best_pose = prior;
     for (int32_t t = 0; t < TOP; ++t) {

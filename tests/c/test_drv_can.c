@@ -53,6 +53,16 @@ static void test_candump_lines_from_a_real_capture_parse(void **state)
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         assert_int_equal(rs_candump_parse_line(bad[i], strlen(bad[i]), &f, &t, NULL, 0), RS_ERR_PARSE);
     }
+    /* found by fuzzing: an RTR keeps its requested length through format and parse; interface
+     * names with control characters are refused */
+    const char *rtr = "(1.000000) vcan0 123#R4";
+    assert_int_equal(rs_candump_parse_line(rtr, strlen(rtr), &f, &t, NULL, 0), RS_OK);
+    assert_int_equal(f.len, 4);
+    char out[256];
+    assert_true(rs_candump_format_line(&f, t, "vcan0", out, sizeof out) > 0);
+    assert_string_equal(out, "(1.000000) vcan0 123#R4\n");
+    const char ctl[] = "(1.000000) vc\001n0 123#00";
+    assert_int_equal(rs_candump_parse_line(ctl, sizeof ctl - 1, &f, &t, NULL, 0), RS_ERR_PARSE);
     /* format -> parse round trip, FD included */
     char line[256];
     rs_can_frame_t g = {.id = 0x456, .flags = RS_CAN_FD | RS_CAN_BRS, .len = 12};

@@ -14,6 +14,7 @@
 #include "../../drivers/golden/rs_golden.h"
 #include "rsdrv/rs_canrange.h"
 #include "rsdrv/rs_itof.h"
+#include "rsdrv/rs_rplidar.h"
 #include "rsdrv/rs_sensor.h"
 #include "rsdrv/rs_transport.h"
 #include "rsdrv/rs_ydlidar.h"
@@ -239,6 +240,31 @@ static void test_itof_golden_values(void **state)
     }
 }
 
+/* Found by fuzzing: a capsule whose start angle reads past 360 deg is dropped, not decoded. */
+static void test_rplidar_express_drops_a_capsule_past_360_degrees(void **state)
+{
+    (void)state;
+    uint8_t caps[3][RS_RPLIDAR_CAPSULE_BYTES];
+    const uint16_t start_q6[3] = {100 * 64, 0x7FFF, 110 * 64};
+    for (int c = 0; c < 3; c++) {
+        memset(caps[c], 0, sizeof caps[c]);
+        caps[c][2] = (uint8_t)start_q6[c];
+        caps[c][3] = (uint8_t)(start_q6[c] >> 8);
+        uint8_t chk = rs_rplidar_capsule_checksum(caps[c]);
+        caps[c][0] = (uint8_t)(0xA0 | (chk & 0xF));
+        caps[c][1] = (uint8_t)(0x50 | (chk >> 4));
+    }
+    rs_rplidar_t *p = malloc(sizeof *p);
+    rs_rplidar_init(p, RS_RPLIDAR_EXPRESS);
+    size_t used;
+    assert_int_equal(rs_rplidar_feed(p, caps[0], sizeof caps, 0, &used), 0);
+    assert_int_equal(used, sizeof caps);
+    assert_int_equal(p->stats.packets_ok, 2);
+    assert_int_equal(p->stats.packets_dropped, 1);
+    assert_int_equal(p->stats.points_out, 0); /* the chain restarted after the bad capsule */
+    free(p);
+}
+
 /* A mixed pixel between a wall at 2 m and one at 1 m is dropped and counted; edges are kept. */
 static void test_itof_rejects_a_flying_pixel_and_counts_it(void **state)
 {
@@ -443,6 +469,7 @@ int main(void)
         cmocka_unit_test(test_can_goldens_values),
         cmocka_unit_test(test_itof_golden_values),
         cmocka_unit_test(test_itof_rejects_a_flying_pixel_and_counts_it),
+        cmocka_unit_test(test_rplidar_express_drops_a_capsule_past_360_degrees),
         cmocka_unit_test(test_truncation_at_every_length_decodes_the_complete_packets),
         cmocka_unit_test(test_bit_flip_at_every_position_loses_one_packet_and_is_counted),
         cmocka_unit_test(test_chunking_does_not_change_the_result),

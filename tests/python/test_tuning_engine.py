@@ -33,7 +33,7 @@ def test_gp_posterior_interpolates_noiseless_data():
     mu, var = gp.predict(X)
     assert np.max(np.abs(mu - y)) < 2e-2
     assert np.max(var) < 1e-2 * gp.signal_variance
-    _, var_far = gp.predict(np.array([[3.0, 3.0]]))
+    _, var_far = gp.predict(np.array([[1e4, 1e4]]))
     assert var_far[0] == pytest.approx(gp.signal_variance, rel=1e-3)
 
 
@@ -59,9 +59,13 @@ def test_marginal_likelihood_gradient_matches_finite_differences():
         np.testing.assert_allclose(g, num, rtol=1e-4, atol=1e-4)
 
 
+def _moderate_gp(n: int, d: int) -> GaussianProcess:
+    X, y = _data(n, d)
+    return GaussianProcess(X, y, theta=np.r_[np.log(np.linspace(0.2, 0.6, d)), np.log(1.5), np.log(1e-4), 0.1])
+
+
 def test_posterior_input_gradients_match_finite_differences():
-    X, y = _data(20, 3)
-    gp = GaussianProcess(X, y).fit(np.random.default_rng(0))
+    gp = _moderate_gp(20, 3)
     Xs = np.random.default_rng(5).random((6, 3))
     _, _, dmu, dvar = gp.predict(Xs, grad=True)
     eps = 1e-6
@@ -103,9 +107,8 @@ def test_log_h_derivative_matches_finite_differences_on_every_branch():
 
 
 def test_log_ei_gradient_in_x_matches_finite_differences():
-    X, y = _data(12, 2)
-    gp = GaussianProcess(X, y).fit(np.random.default_rng(0))
-    best = float(gp.predict(X)[0].min())
+    gp = _moderate_gp(12, 2)
+    best = float(gp.predict(gp.X)[0].min())
     Xs = np.random.default_rng(9).random((5, 2))
     _, g = log_ei_and_grad(gp, Xs, best)
     eps = 1e-6

@@ -25,7 +25,7 @@ def test_schema_mirror_equals_the_key_table_in_config_c():
     assert keys["constraint_builder.min_score"].high == pytest.approx(0.99)
     assert keys["optimize_every_n_nodes"].type == "int"
     assert keys["motion_filter.max_angle_radians"].default == pytest.approx(math.pi / 180)
-    assert keys["submaps.finished_store_bytes"].default == 16 * 2 ** 20
+    assert keys["capacity.max_stored_points"].default == 2 ** 20
 
 
 def test_shipped_spaces_load():

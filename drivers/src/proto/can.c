@@ -242,6 +242,9 @@ rs_status_t rs_candump_format_line(const rs_can_frame_t *f, uint64_t stamp_us, c
         out[k++] = hexd(4u | ((f->flags & RS_CAN_BRS) ? 1u : 0u) | ((f->flags & RS_CAN_ESI) ? 2u : 0u)); /* FDF|ESI|BRS */
     } else if (f->flags & RS_CAN_RTR) {
         out[k++] = 'R';
+        if (f->len) {
+            out[k++] = (char)('0' + f->len); /* the requested length, as can-utils prints it */
+        }
     }
     if (!(f->flags & RS_CAN_RTR)) {
         for (uint32_t j = 0; j < f->len; j++) {

@@ -24,6 +24,9 @@ typedef struct rs_grid8 {
     double origin_y_m;
     uint32_t levels;
     uint8_t *level[RS_GRID8_MAX_LEVELS + 1]; /* level[0] == cells */
+    /* bound[k] at block (bx, by): max of level k over blocks bx..bx+1 x by..by+1, so one lookup
+     * bounds a point moved anywhere in a box of 2^k offsets. bound[0] is unused. */
+    uint8_t *bound[RS_GRID8_MAX_LEVELS + 1];
 } rs_grid8_t;
 
 /* Bytes of the pyramid levels 1..levels of a w x h grid (16-byte aligned each). */

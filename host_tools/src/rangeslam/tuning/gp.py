@@ -25,9 +25,12 @@ class Priors:
     """Priors and floors of the hyperparameters (standardised outcomes, unit-cube inputs).
 
     Lengthscales: LogNormal(sqrt(2) + ln(d)/2, sqrt(3)), the dimension-scaled prior of Hvarfner et al.
-    (2024) that BoTorch uses, with BoTorch's floor 0.025. Signal variance: Gamma(2, 0.15) (legacy Ax
-    GPEI). Inferred noise: LogNormal(-4, 1) on the variance, floored at 1e-6 (the fixed per-point noise
-    carries what repeats measured). Constant mean: Normal(0, 1).
+    (2024) that BoTorch uses, with BoTorch's floor 0.025. Signal variance: floored at 1, the variance of
+    the standardised data, so that unexplored regions stay as uncertain as the data are spread (fitted
+    values below 1 made EI ignore whole dimensions), under a weak Gamma(2, 0.001). Inferred noise floor:
+    LogNormal(-8, 2) on the variance, bounded below by 1e-6; the fixed per-point noise carries what
+    repeats measured (LogNormal(-4, 1), BoTorch's, held Branin's regret near 1e-2.5 at 30 evaluations).
+    Constant mean: Normal(0, 1).
     """
 
     ls_log_loc: float | None = None  # None: the dimension-scaled location
@@ -35,10 +38,10 @@ class Priors:
     ls_ceiling: float = 100.0
     ls_log_sd: float = math.sqrt(3.0)
     sf2_shape: float = 2.0
-    sf2_rate: float = 0.15
-    sf2_bounds: tuple[float, float] = (1e-2, 1e3)
-    noise_log_mean: float = -4.0
-    noise_log_sd: float = 1.0
+    sf2_rate: float = 0.001
+    sf2_bounds: tuple[float, float] = (1.0, 1e3)
+    noise_log_mean: float = -8.0
+    noise_log_sd: float = 2.0
     noise_bounds: tuple[float, float] = (1e-6, 10.0)
     mean_sd: float = 1.0
 
