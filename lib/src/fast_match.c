@@ -38,9 +38,8 @@ static size_t level_dim(uint32_t d, uint32_t k) { return ((size_t)d + (1u << k) 
 size_t rs_grid8_pyramid_bytes(uint32_t w, uint32_t h, uint32_t levels)
 {
     size_t total = 0;
-    for (uint32_t k = 0; k <= levels; ++k) {
-        size_t cells = (level_dim(w, k) * level_dim(h, k) + 15u) & ~(size_t)15u;
-        total += k == 0 ? cells : 2u * cells; /* level k and its 2x2 bound; bound[0] for level 0 */
+    for (uint32_t k = 1; k <= levels; ++k) {
+        total += 2u * ((level_dim(w, k) * level_dim(h, k) + 15u) & ~(size_t)15u); /* level k + its bound */
     }
     return total;
 }
@@ -68,7 +67,8 @@ void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem)
         g->level[k] = out;
         mem += (w * h + 15u) & ~(size_t)15u;
     }
-    for (uint32_t k = 0; k <= levels; ++k) {
+    g->bound[0] = NULL; /* level 0 is scored exactly from the cells */
+    for (uint32_t k = 1; k <= levels; ++k) {
         size_t w = level_dim(g->width, k), h = level_dim(g->height, k);
         const uint8_t *lv = g->level[k];
         uint8_t *out = mem;

@@ -138,6 +138,7 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
      * max_range / resolution cells; past the cap, updates are skipped and counted. */
     double per_ray = ceil((double)cfg->filter.max_range_m / cfg->submaps.resolution_m) + 2.0;
     double cap = (double)cfg->max_beams * per_ray;
+    if (cap > (double)side * side) cap = (double)side * side; /* and at most every cell once */
     g->touched_cap = cap > 262144.0 ? 262144u : (uint32_t)cap;
     g->touched = RS_ARENA_NEW(a, uint32_t, g->touched_cap);
     g->nodes = RS_ARENA_NEW(a, node_t, cfg->max_nodes);

@@ -18,7 +18,7 @@ static void test_defaults_are_valid(void **state)
     assert_int_equal(rs_config_validate(&cfg, &bad), RS_OK);
     assert_null(bad);
     assert_float_equal(cfg.submaps.resolution_m, 0.05f, 1e-7);
-    assert_float_equal(cfg.constraint_builder.min_score, 0.55f, 1e-7);
+    assert_float_equal(cfg.constraint_builder.min_score, 0.65f, 1e-7);
 }
 
 static void test_set_refuses_out_of_bounds_and_keeps_value(void **state)
@@ -27,7 +27,7 @@ static void test_set_refuses_out_of_bounds_and_keeps_value(void **state)
     rs_config_t cfg;
     rs_config_default(&cfg);
     assert_int_equal(rs_config_set(&cfg, "constraint_builder.min_score", 1.5), RS_ERR_BAD_CONFIG);
-    assert_float_equal(cfg.constraint_builder.min_score, 0.55f, 1e-7);
+    assert_float_equal(cfg.constraint_builder.min_score, 0.65f, 1e-7);
     assert_int_equal(rs_config_set(&cfg, "submaps.num_range_data", 12.5), RS_ERR_BAD_CONFIG);
     assert_int_equal(rs_config_set(&cfg, "no.such.key", 1.0), RS_ERR_NOT_FOUND);
     assert_int_equal(rs_config_set(&cfg, "submaps.num_range_data", 77), RS_OK);
