@@ -8,7 +8,7 @@ tuner-schema: ## regenerate the tuner's Python mirror of the key table in lib/sr
 test-tuner: .venv/.stamp ## run the tuner's pytest suites only
 	@$(PY) -m pytest -q tests/python/test_tuning_*.py $(PYTEST_ARGS)
 
-bench-tuner: .venv/.stamp ## GP log-EI vs random, Sobol, TPE on Branin/Hartmann6 (10 seeds, ~15 min)
+bench-tuner: .venv/.stamp ## GP log-EI vs random, Sobol, TPE on Branin/Hartmann6 (10 seeds, ~5 min)
 	@OPENBLAS_NUM_THREADS=1 $(PY) -m rangeslam.tuning.bench --out $(BUILD)/bench/tuner.json
 
 bench-tuner-quick: .venv/.stamp ## the same with 3 seeds

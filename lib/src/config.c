@@ -54,7 +54,7 @@ static const rs_config_key_t k_keys[] = {
     F32(62, "optimization_problem.local_slam_pose_translation_weight", optimization.local_slam_translation_weight, 0.0, 1e12, 400.0, "information (1/m^2) of consecutive-node local SLAM translation"),
     F32(63, "optimization_problem.local_slam_pose_rotation_weight", optimization.local_slam_rotation_weight, 0.0, 1e12, 3300.0, "information (1/rad^2) of consecutive-node local SLAM rotation"),
     F32(64, "optimization_problem.odometry_translation_weight", optimization.odometry_translation_weight, 0.0, 1e12, 100.0, "information (1/m^2) of consecutive-node odometry translation"),
-    F32(65, "optimization_problem.odometry_rotation_weight", optimization.odometry_rotation_weight, 0.0, 1e12, 1000.0, "information (1/rad^2) of consecutive-node odometry rotation"),
+    F32(65, "optimization_problem.odometry_rotation_weight", optimization.odometry_rotation_weight, 0.0, 1e12, 2000.0, "information (1/rad^2) of consecutive-node odometry rotation"),
     U32(66, "optimization_problem.max_num_iterations", optimization.max_num_iterations, 1, 10000, 50, "solver iterations per optimisation"),
     U32(67, "optimization_problem.max_num_final_iterations", optimization.max_num_final_iterations, 0, 10000, 200, "solver iterations of the final optimisation"),
     U32(70, "constraint_builder.chain_half_length", constraint_builder.chain_half_length, 0, 1000, 10, "earlier nodes each side of a candidate rendered as its target"),

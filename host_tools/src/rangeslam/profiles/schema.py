@@ -108,7 +108,7 @@ KEYS: tuple[Key, ...] = (
         "information (1/rad^2) of consecutive-node local SLAM rotation"),
     Key(64, "optimization_problem.odometry_translation_weight", "f32", 0, 1000000000000, 100,
         "information (1/m^2) of consecutive-node odometry translation"),
-    Key(65, "optimization_problem.odometry_rotation_weight", "f32", 0, 1000000000000, 1000,
+    Key(65, "optimization_problem.odometry_rotation_weight", "f32", 0, 1000000000000, 2000,
         "information (1/rad^2) of consecutive-node odometry rotation"),
     Key(66, "optimization_problem.max_num_iterations", "u32", 1, 10000, 50,
         "solver iterations per optimisation"),

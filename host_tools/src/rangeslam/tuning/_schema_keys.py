@@ -1,4 +1,3 @@
-# ruff: noqa: E501
 """Generated from lib/src/config.c by `python -m rangeslam.tuning.schema --write`; do not edit."""
 
 # (id, name, type, low, high, default, doc)
@@ -44,7 +43,7 @@ KEYS = [
     (62, 'optimization_problem.local_slam_pose_translation_weight', 'real', 0.0, 1000000000000.0, 400.0, 'information (1/m^2) of consecutive-node local SLAM translation'),
     (63, 'optimization_problem.local_slam_pose_rotation_weight', 'real', 0.0, 1000000000000.0, 3300.0, 'information (1/rad^2) of consecutive-node local SLAM rotation'),
     (64, 'optimization_problem.odometry_translation_weight', 'real', 0.0, 1000000000000.0, 100.0, 'information (1/m^2) of consecutive-node odometry translation'),
-    (65, 'optimization_problem.odometry_rotation_weight', 'real', 0.0, 1000000000000.0, 1000.0, 'information (1/rad^2) of consecutive-node odometry rotation'),
+    (65, 'optimization_problem.odometry_rotation_weight', 'real', 0.0, 1000000000000.0, 2000.0, 'information (1/rad^2) of consecutive-node odometry rotation'),
     (66, 'optimization_problem.max_num_iterations', 'int', 1.0, 10000.0, 50.0, 'solver iterations per optimisation'),
     (67, 'optimization_problem.max_num_final_iterations', 'int', 0.0, 10000.0, 200.0, 'solver iterations of the final optimisation'),
     (70, 'constraint_builder.chain_half_length', 'int', 0.0, 1000.0, 10.0, 'earlier nodes each side of a candidate rendered as its target'),

@@ -91,7 +91,7 @@ def load_keys() -> dict[str, SchemaKey]:
 
 
 def render_module(keys: list[SchemaKey], source: str) -> str:
-    lines = ["# ruff: noqa: E501", f'"""Generated from {source} by `python -m rangeslam.tuning.schema --write`; do not edit."""',
+    lines = [f'"""Generated from {source} by `python -m rangeslam.tuning.schema --write`; do not edit."""',
              "", "# (id, name, type, low, high, default, doc)", "KEYS = ["]
     for k in keys:
         lines.append(f"    ({k.id}, {k.name!r}, {k.type!r}, {k.low!r}, {k.high!r}, {k.default!r}, {k.doc!r}),")
