@@ -70,8 +70,6 @@ struct rs_graph {
     rs_point2f_t *world_points;
     rs_point2f_t *lc_points;
     int32_t *cells;
-    rs_local_candidate_t *local_cand;
-    uint32_t local_cand_cap;
     rs_range_filter_t voxel;
     rs_bnb_scratch_t bnb;
 
@@ -108,15 +106,6 @@ static rs_pgsolve_config_t solver_config(const rs_config_t *cfg)
     return sc;
 }
 
-/* Pyramid depth for the local search: the top box spans the whole linear window. */
-static uint32_t local_pyramid_levels(const rs_config_t *cfg)
-{
-    uint32_t lin = (uint32_t)ceil(cfg->local.linear_search_window_m / cfg->submaps.resolution_m);
-    uint32_t k = 0;
-    while (k < RS_GRID_MAX_PYRAMID && (1u << (k + 1)) <= 2u * lin + 1u) ++k;
-    return k;
-}
-
 /* One code path for measuring and for carving: see rs_arena_measure. */
 static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
 {
@@ -125,15 +114,13 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
     g->cfg = *cfg;
     if ((st = rs_prob_tables_init(&g->tables, cfg->submaps.hit_probability, cfg->submaps.miss_probability, a)) != RS_OK)
         return st;
-    uint32_t levels = local_pyramid_levels(cfg);
+    /* The local search reads 2x2-cell block maxima: one pyramid level. */
+    const uint32_t levels = 1;
     for (int i = 0; i < 2; ++i) {
         if ((st = rs_grid_init(&g->active[i], side, side, cfg->submaps.resolution_m, a)) != RS_OK) return st;
         if ((st = rs_grid_init_pyramid(&g->active[i], levels, a)) != RS_OK) return st;
         g->active_id[i] = -1;
     }
-    g->local_cand_cap = rs_local_bnb_capacity(cfg->local.linear_search_window_m, cfg->submaps.resolution_m, levels);
-    g->local_cand = RS_ARENA_NEW(a, rs_local_candidate_t, g->local_cand_cap);
-    RS_VERIFY(g->local_cand != NULL, RS_ERR_NO_MEMORY);
     /* Each cell changes once per scan, so a scan touches at most max_beams rays of
      * max_range / resolution cells; past the cap, updates are skipped and counted. */
     double per_ray = ceil((double)cfg->filter.max_range_m / cfg->submaps.resolution_m) + 2.0;

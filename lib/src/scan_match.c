@@ -27,59 +27,6 @@ static double max_point_range(const rs_point2f_t *p, uint32_t n)
     return sqrt(m);
 }
 
-rs_pose2_t rs_correlative_search(const rs_grid_t *g, const rs_point2f_t *points, uint32_t n,
-                                 rs_pose2_t prior, float linear_window_m, float angular_window_rad,
-                                 float wt, float wr, int32_t *cells, float *score_out)
-{
-    const float res = g->resolution_m;
-    const int32_t lin = (int32_t)ceil(linear_window_m / res);
-    /* The refinement that follows does the fine work: the search only has to land in its basin,
-     * so the step is that of a point at most 8 m away (0.36 deg at 5 cm). */
-    double reach = max_point_range(points, n);
-    double step = rs_angular_step(res, reach < 8.0 ? reach : 8.0);
-    int32_t nang = (int32_t)ceil(angular_window_rad / step);
-    if (nang > 0) {
-        step = angular_window_rad / nang; /* symmetric, includes 0 */
-    }
-    const double inv = 1.0 / res;
-    double best = -1.0, best_raw = 0.0;
-    rs_pose2_t best_pose = prior;
-    for (int32_t a = -nang; a <= nang; ++a) {
-        double yaw = prior.yaw_rad + a * step;
-        double c = cos(yaw), s = sin(yaw);
-        /* Rotated points as integer cells at the prior position. */
-        for (uint32_t i = 0; i < n; ++i) {
-            double wx = prior.x_m + c * points[i].x_m - s * points[i].y_m;
-            double wy = prior.y_m + s * points[i].x_m + c * points[i].y_m;
-            cells[2 * i] = (int32_t)floor((wx - g->origin_x_m) * inv);
-            cells[2 * i + 1] = (int32_t)floor((wy - g->origin_y_m) * inv);
-        }
-        for (int32_t dy = -lin; dy <= lin; ++dy) {
-            for (int32_t dx = -lin; dx <= lin; ++dx) {
-                double sum = 0.0;
-                for (uint32_t i = 0; i < n; ++i) {
-                    sum += rs_grid_prob_at(g, cells[2 * i] + dx, cells[2 * i + 1] + dy);
-                }
-                double raw = sum / (double)n;
-                double t = hypot(dx * res, dy * res);
-                double pen = wt * t + wr * fabs(a * step);
-                double sc = raw * exp(-pen * pen);
-                if (sc > best) {
-                    best = sc;
-                    best_raw = raw;
-                    best_pose.x_m = prior.x_m + dx * res;
-                    best_pose.y_m = prior.y_m + dy * res;
-                    best_pose.yaw_rad = rs_wrap_angle(yaw);
-                }
-            }
-        }
-    }
-    if (score_out != NULL) {
-        *score_out = (float)best_raw;
-    }
-    return best_pose;
-}
-
 /* Cost, gradient and Gauss-Newton Hessian of the refinement objective at pose p. */
 static double refine_terms(rs_grid_sampler_fn sample, const void *grid, const rs_point2f_t *pts,
                            uint32_t n, rs_pose2_t p, rs_pose2_t anchor, const rs_refine_options_t *o,
@@ -185,126 +132,6 @@ rs_pose2_t rs_refine_pose(rs_grid_sampler_fn sample, const void *grid, const rs_
     return p;
 }
 
-uint32_t rs_local_bnb_capacity(float linear_window_m, float resolution_m, uint32_t levels)
-{
-    int32_t lin = (int32_t)ceil(linear_window_m / resolution_m);
-    int32_t top = 1 << levels;
-    int32_t per_side = (2 * lin) / top + 2;
-    return (uint32_t)(per_side * per_side) + 4u * (levels + 1u) + 8u;
-}
-
-/* Mean probability bound of the points shifted by any offset in [dx, dx+2^k) x [dy, dy+2^k). */
-static float local_bound(const rs_grid_t *g, const int32_t *cells, uint32_t n, int32_t k, int32_t dx, int32_t dy)
-{
-    uint64_t sum = 0;
-    if (k == 0) {
-        const int32_t w = (int32_t)g->width, h = (int32_t)g->height;
-        for (uint32_t i = 0; i < n; ++i) {
-            int32_t x = cells[2 * i] + dx, y = cells[2 * i + 1] + dy;
-            uint16_t v = (x >= 0 && y >= 0 && x < w && y < h) ? (uint16_t)(g->cells[(size_t)y * g->width + (size_t)x] & 0x7FFFu) : 0u;
-            sum += v ? v : 1u;
-        }
-    } else {
-        const int32_t span = (1 << k) - 1;
-        for (uint32_t i = 0; i < n; ++i) {
-            int32_t x0 = (cells[2 * i] + dx) >> k, y0 = (cells[2 * i + 1] + dy) >> k;
-            int32_t x1 = (cells[2 * i] + dx + span) >> k, y1 = (cells[2 * i + 1] + dy + span) >> k;
-            uint16_t m = rs_grid_block_max(g, (uint32_t)k, x0, y0);
-            uint16_t v;
-            if (x1 != x0 && (v = rs_grid_block_max(g, (uint32_t)k, x1, y0)) > m) m = v;
-            if (y1 != y0) {
-                if ((v = rs_grid_block_max(g, (uint32_t)k, x0, y1)) > m) m = v;
-                if (x1 != x0 && (v = rs_grid_block_max(g, (uint32_t)k, x1, y1)) > m) m = v;
-            }
-            sum += m ? m : 1u;
-        }
-    }
-    double mean_value = (double)sum / (double)n;
-    return (float)(RS_PROB_MIN + (mean_value - 1.0) * ((RS_PROB_MAX - RS_PROB_MIN) / 32766.0));
-}
-
-/* Smallest |offset| (cells) over a box of offsets: the penalty bound uses the closest point. */
-static double box_min_dist(int32_t dx, int32_t dy, int32_t size)
-{
-    double ax = dx > 0 ? dx : (dx + size - 1 < 0 ? -(dx + size - 1) : 0);
-    double ay = dy > 0 ? dy : (dy + size - 1 < 0 ? -(dy + size - 1) : 0);
-    return hypot(ax, ay);
-}
-
-rs_pose2_t rs_local_bnb_search(const rs_grid_t *g, const rs_point2f_t *points, uint32_t n,
-                               rs_pose2_t prior, float linear_window_m, float angular_window_rad,
-                               float wt, float wr, int32_t *cells, rs_local_candidate_t *cand,
-                               uint32_t cap, float *score_out)
-{
-    const float res = g->resolution_m;
-    const double inv = 1.0 / res;
-    const int32_t lin = (int32_t)ceil(linear_window_m / res);
-    int32_t top = 0;
-    while (top < (int32_t)g->pyramid_levels && (1 << (top + 1)) <= 2 * lin + 1) ++top;
-    double reach = max_point_range(points, n);
-    double step = rs_angular_step(res, reach < 8.0 ? reach : 8.0);
-    int32_t nang = (int32_t)ceil(angular_window_rad / step);
-    if (nang > 0) step = angular_window_rad / nang;
-    float best = -1.0f, best_raw = 0.0f;
-    rs_pose2_t best_pose = prior;
-    for (int32_t kk = 0; kk <= 2 * nang; ++kk) {
-        int32_t a = (kk & 1) ? (kk + 1) / 2 : -(kk / 2);
-        double yaw = prior.yaw_rad + a * step;
-        double c = cos(yaw), s = sin(yaw);
-        double rot_pen = wr * fabs(a * step);
-        if (exp(-rot_pen * rot_pen) * RS_PROB_MAX <= best) continue; /* no offset can win */
-        for (uint32_t i = 0; i < n; ++i) {
-            double wx = prior.x_m + c * points[i].x_m - s * points[i].y_m;
-            double wy = prior.y_m + s * points[i].x_m + c * points[i].y_m;
-            cells[2 * i] = (int32_t)floor((wx - g->origin_x_m) * inv);
-            cells[2 * i + 1] = (int32_t)floor((wy - g->origin_y_m) * inv);
-        }
-        const int32_t size = 1 << top;
-        uint32_t nc = 0;
-        for (int32_t dy = -lin; dy <= lin; dy += size) {
-            for (int32_t dx = -lin; dx <= lin; dx += size) {
-                double pen = wt * box_min_dist(dx, dy, size) * res + rot_pen;
-                float b = local_bound(g, cells, n, top, dx, dy) * (float)exp(-pen * pen);
-                if (b <= best) continue;
-                uint32_t j = nc++;
-                while (j > 0 && cand[j - 1].bound > b) { cand[j] = cand[j - 1]; --j; }
-                cand[j].dx = dx; cand[j].dy = dy; cand[j].level = top; cand[j].bound = b;
-            }
-        }
-        while (nc > 0) {
-            rs_local_candidate_t cd = cand[--nc];
-            if (cd.bound <= best) continue;
-            if (cd.level == 0) {
-                best = cd.bound;
-                double t = hypot(cd.dx * res, cd.dy * res), pen = wt * t + rot_pen;
-                best_raw = cd.bound / (float)exp(-pen * pen);
-                best_pose.x_m = prior.x_m + cd.dx * res;
-                best_pose.y_m = prior.y_m + cd.dy * res;
-                best_pose.yaw_rad = rs_wrap_angle(yaw);
-                continue;
-            }
-            int32_t lvl = cd.level - 1, half = 1 << lvl;
-            rs_local_candidate_t kids[4];
-            uint32_t nk = 0;
-            for (int32_t q = 0; q < 4; ++q) {
-                int32_t dx = cd.dx + (q & 1) * half, dy = cd.dy + (q >> 1) * half;
-                if (dx > lin || dy > lin) continue;
-                double pen = wt * box_min_dist(dx, dy, half) * res + rot_pen;
-                float b = local_bound(g, cells, n, lvl, dx, dy) * (float)exp(-pen * pen);
-                if (b <= best) continue;
-                uint32_t j = nk++;
-                while (j > 0 && kids[j - 1].bound > b) { kids[j] = kids[j - 1]; --j; }
-                kids[j].dx = dx; kids[j].dy = dy; kids[j].level = lvl; kids[j].bound = b;
-            }
-            RS_ASSERT(nc + nk <= cap);
-            for (uint32_t q = 0; q < nk; ++q) cand[nc++] = kids[q];
-        }
-    }
-    (void)cap;
-    if (score_out != NULL) *score_out = best_raw;
-    return best_pose;
-}
-
 /* Mean probability of the points shifted by (dx, dy) cells, read from aligned level-k blocks. */
 static float block_score(const rs_grid_t *g, const int32_t *cells, uint32_t n, uint32_t stride, uint32_t k,
                          int32_t dx, int32_t dy)
@@ -344,7 +171,7 @@ rs_pose2_t rs_multires_search(const rs_grid_t *g, const rs_point2f_t *points, ui
                               int32_t *cells, float *score_out)
 {
     const float res = g->resolution_m;
-    const uint32_t k = g->pyramid_levels < 1 ? g->pyramid_levels : 1;
+    const uint32_t k = g->pyramid_levels < 1 ? 0u : 1u;
     const int32_t block = 1 << k;
     const int32_t lin = (int32_t)ceil(linear_window_m / res);
     const int32_t lin_blocks = (lin + block - 1) / block;

@@ -17,35 +17,9 @@ float rs_sample_grid16(const void *grid, double x_m, double y_m, float *dpdx, fl
 /* Angular step that moves the farthest point by at most one cell (Cartographer's eq. 7). */
 double rs_angular_step(float resolution_m, double max_range_m);
 
-/* Exhaustive search around `prior` (world pose of the robot) within +-linear_window (m) and
- * +-angular_window (rad). points: robot frame; rotated cells go to `cell_scratch` (2n entries).
- * Returns the best pose; *score = mean probability of the best candidate (without penalty). */
-rs_pose2_t rs_correlative_search(const rs_grid_t *g, const rs_point2f_t *points, uint32_t n,
-                                 rs_pose2_t prior, float linear_window_m, float angular_window_rad,
-                                 float translation_cost_weight, float rotation_cost_weight,
-                                 int32_t *cell_scratch, float *score);
-
-/* Candidate storage for rs_local_bnb_search: room for the roots of one angle plus a DFS stack. */
-typedef struct rs_local_candidate {
-    int32_t dx, dy, level;
-    float bound;
-} rs_local_candidate_t;
-
-/* Capacity needed for a window and pyramid depth. */
-uint32_t rs_local_bnb_capacity(float linear_window_m, float resolution_m, uint32_t levels);
-
-/* Branch-and-bound version of rs_correlative_search over the grid's max pyramid: the same
- * objective (mean probability x exp(-(wt |t| + wr |yaw|)^2)), exact over the discrete
- * candidates, but wide windows cost little. g must have a pyramid. */
-rs_pose2_t rs_local_bnb_search(const rs_grid_t *g, const rs_point2f_t *points, uint32_t n,
-                               rs_pose2_t prior, float linear_window_m, float angular_window_rad,
-                               float translation_cost_weight, float rotation_cost_weight,
-                               int32_t *cell_scratch, rs_local_candidate_t *cand, uint32_t cand_capacity,
-                               float *score);
-
-/* Coarse-to-fine correlative search: 1-degree steps over the whole window on aligned 4x4-cell
- * block maxima of the grid's pyramid (a subset of ~96 points), then every cell and fine angle
- * around the three best coarse candidates. Not exact, but wide windows cost ~0.5 ms. */
+/* Coarse-to-fine correlative search: 1-degree steps over the whole window on aligned 2x2-cell
+ * block maxima of the grid's pyramid level 1 (a subset of ~96 points), then every cell and the fine
+ * angles around the three best coarse candidates. Not exact, but wide windows cost little. */
 rs_pose2_t rs_multires_search(const rs_grid_t *g, const rs_point2f_t *points, uint32_t n, rs_pose2_t prior,
                               float linear_window_m, float angular_window_rad, float translation_cost_weight,
                               float rotation_cost_weight, int32_t *cell_scratch, float *score);
