@@ -61,7 +61,7 @@ $(BUILD)/.apt-stamp: Makefile $(wildcard mk/*.mk)
 .venv/.stamp: host_tools/pyproject.toml $(BUILD)/.apt-stamp
 	@test -x .venv/bin/python || python3 -m venv .venv
 	@.venv/bin/python -m pip install -q --upgrade pip >/dev/null
-	@.venv/bin/python -m pip install -q -e 'host_tools[dev]'
+	@.venv/bin/python -m pip install -q -e 'host_tools[dev,dask,usb,bench]'
 	@touch $@
 
 build: $(BUILD)/.apt-stamp $(LIBS) $(HOST_PROGRAMS) ## build the core, drivers and host programs
