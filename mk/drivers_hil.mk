@@ -53,15 +53,15 @@ $(FUZZ_DIR)/mkseeds: drivers/fuzz/mkseeds.c drivers/golden/rs_golden.h $(DRIVERS
 	$(CC) $(CFLAGS_HOST) $< -o $@ $(DRIVERS_LIB) -lm
 
 .PHONY: fuzz
-fuzz: $(FUZZERS) $(FUZZ_DIR)/mkseeds ## run every parser fuzzer for FUZZ_SECONDS each (default 60), seeded by the golden captures
+FUZZ_JOBS ?= 1
+fuzz: $(FUZZERS) $(FUZZ_DIR)/mkseeds ## run every parser fuzzer for FUZZ_SECONDS each (default 60; FUZZ_JOBS in parallel), seeded by the golden captures
 	@$(FUZZ_DIR)/mkseeds $(FUZZ_DIR)/seeds
-	@for f in $(FUZZ_SENSORS) capture candump; do \
-		mkdir -p $(FUZZ_DIR)/corpus/$$f; \
-		$(FUZZ_DIR)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -max_len=8192 -artifact_prefix=$(FUZZ_DIR)/ \
-			$(FUZZ_DIR)/corpus/$$f $(FUZZ_DIR)/seeds/$$f > $(FUZZ_DIR)/$$f.log 2>&1 || \
-			{ tail -40 $(FUZZ_DIR)/$$f.log; echo "fuzz_$$f FAILED (log: $(FUZZ_DIR)/$$f.log)"; exit 1; }; \
-		echo "fuzz_$$f: $$(grep -o 'stat::number_of_executed_units: *[0-9]*' $(FUZZ_DIR)/$$f.log | grep -o '[0-9]*$$') execs in $(FUZZ_SECONDS) s, corpus $$(ls $(FUZZ_DIR)/corpus/$$f | wc -l) files"; \
-	done
+	@printf '%s\n' $(FUZZ_SENSORS) capture candump | xargs -P $(FUZZ_JOBS) -I{} sh -c '\
+		f={}; mkdir -p $(FUZZ_DIR)/corpus/$$f; \
+		if $(FUZZ_DIR)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -max_len=8192 \
+			-artifact_prefix=$(FUZZ_DIR)/$$f- $(FUZZ_DIR)/corpus/$$f $(FUZZ_DIR)/seeds/$$f > $(FUZZ_DIR)/$$f.log 2>&1; then \
+			echo "fuzz_$$f: $$(grep -o "stat::number_of_executed_units: *[0-9]*" $(FUZZ_DIR)/$$f.log | grep -o "[0-9]*$$") execs in $(FUZZ_SECONDS) s, corpus $$(ls $(FUZZ_DIR)/corpus/$$f | wc -l) files"; \
+		else tail -40 $(FUZZ_DIR)/$$f.log; echo "fuzz_$$f FAILED (log: $(FUZZ_DIR)/$$f.log)"; exit 255; fi'
 
 # ---- parser throughput ----
 $(BUILD)/bench/bench_parsers: drivers/bench/bench_parsers.c $(DRIVERS_LIB)
