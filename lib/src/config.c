@@ -50,7 +50,7 @@ static const rs_config_key_t k_keys[] = {
     F32(57, "constraint_builder.loop_closure_rotation_weight", constraint_builder.loop_closure_rotation_weight, 0.0, 1e9, 3300.0, "information (1/rad^2) of loop-closure rotation"),
     F32(59, "constraint_builder.voxel_filter_size", constraint_builder.voxel_filter_size_m, 0.0, 2.0, 0.05, "voxel edge for loop-closure points (m)"),
     U32(60, "optimize_every_n_nodes", optimization.optimize_every_n_nodes, 0, 100000, 10, "global optimisation period in nodes, 0 = off"),
-    F32(61, "optimization_problem.huber_scale", optimization.huber_scale, 1e-6, 1e9, 2.0, "Huber scale of loop closures, in standard deviations"),
+    F32(61, "optimization_problem.huber_scale", optimization.huber_scale, 1e-6, 1e9, 1.0, "Huber scale of loop closures, in standard deviations"),
     F32(62, "optimization_problem.local_slam_pose_translation_weight", optimization.local_slam_translation_weight, 0.0, 1e12, 400.0, "information (1/m^2) of consecutive-node local SLAM translation"),
     F32(63, "optimization_problem.local_slam_pose_rotation_weight", optimization.local_slam_rotation_weight, 0.0, 1e12, 3300.0, "information (1/rad^2) of consecutive-node local SLAM rotation"),
     F32(64, "optimization_problem.odometry_translation_weight", optimization.odometry_translation_weight, 0.0, 1e12, 100.0, "information (1/m^2) of consecutive-node odometry translation"),

@@ -100,7 +100,7 @@ KEYS: tuple[Key, ...] = (
         "voxel edge for loop-closure points (m)"),
     Key(60, "optimize_every_n_nodes", "u32", 0, 100000, 10,
         "global optimisation period in nodes, 0 = off"),
-    Key(61, "optimization_problem.huber_scale", "f32", 9.9999999999999995e-07, 1000000000, 2,
+    Key(61, "optimization_problem.huber_scale", "f32", 9.9999999999999995e-07, 1000000000, 1,
         "Huber scale of loop closures, in standard deviations"),
     Key(62, "optimization_problem.local_slam_pose_translation_weight", "f32", 0, 1000000000000, 400,
         "information (1/m^2) of consecutive-node local SLAM translation"),

@@ -39,7 +39,7 @@ KEYS = [
     (57, 'constraint_builder.loop_closure_rotation_weight', 'real', 0.0, 1000000000.0, 3300.0, 'information (1/rad^2) of loop-closure rotation'),
     (59, 'constraint_builder.voxel_filter_size', 'real', 0.0, 2.0, 0.05, 'voxel edge for loop-closure points (m)'),
     (60, 'optimize_every_n_nodes', 'int', 0.0, 100000.0, 10.0, 'global optimisation period in nodes, 0 = off'),
-    (61, 'optimization_problem.huber_scale', 'real', 1e-06, 1000000000.0, 2.0, 'Huber scale of loop closures, in standard deviations'),
+    (61, 'optimization_problem.huber_scale', 'real', 1e-06, 1000000000.0, 1.0, 'Huber scale of loop closures, in standard deviations'),
     (62, 'optimization_problem.local_slam_pose_translation_weight', 'real', 0.0, 1000000000000.0, 400.0, 'information (1/m^2) of consecutive-node local SLAM translation'),
     (63, 'optimization_problem.local_slam_pose_rotation_weight', 'real', 0.0, 1000000000000.0, 3300.0, 'information (1/rad^2) of consecutive-node local SLAM rotation'),
     (64, 'optimization_problem.odometry_translation_weight', 'real', 0.0, 1000000000000.0, 100.0, 'information (1/m^2) of consecutive-node odometry translation'),
