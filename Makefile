@@ -66,14 +66,19 @@ $(BUILD)/.apt-stamp: Makefile $(wildcard mk/*.mk)
 
 build: $(BUILD)/.apt-stamp $(LIBS) $(HOST_PROGRAMS) ## build the core, drivers and host programs
 
-test: deps build $(C_TESTS) ## run all tests (CMocka, pytest, HIL replay)
+# deps runs in its own make first: the rest is parsed again afterwards, so fragments that probe
+# installed packages (pkg-config, toolchains) see what deps just installed.
+test: deps ## run all tests (CMocka, pytest, HIL replay)
+	@$(MAKE) --no-print-directory build $(C_TESTS)
 	@$(MAKE) --no-print-directory test-c
 	@$(MAKE) --no-print-directory $(TEST_TARGETS) test-py
 
-demo: deps build ## run SLAM on generated data, write a map picture and print its figures
+demo: deps ## run SLAM on generated data, write a map picture and print its figures
+	@$(MAKE) --no-print-directory build
 	@$(PY) -m rangeslam.demo --out $(BUILD)/demo
 
-bench: deps build $(BENCH_TARGETS) ## benchmarks: speed, memory, accuracy, with baselines
+bench: deps ## benchmarks: speed, memory, accuracy, with baselines
+	@$(MAKE) --no-print-directory build $(BENCH_TARGETS)
 
 sanitize: ## build and run the C tests under ASan + UBSan
 	@$(MAKE) --no-print-directory BUILD=build/sanitize OPT="-O1 -g" \
