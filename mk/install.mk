@@ -13,14 +13,14 @@ LIB_SO := $(BUILD)/librangeslam.so
 RS_PC := $(BUILD)/rangeslam.pc
 INSTALL_PROGRAMS := $(filter $(BUILD)/bin/rs_% $(BUILD)/bin/rangeslamd,$(HOST_PROGRAMS))
 INSTALL_HEADERS := $(sort $(wildcard lib/include/rangeslam/*.h))
-LIBS += $(LIB_SO)
+# For tests/python/test_install.py: which build directory to install from.
+export RANGESLAM_BUILD := $(abspath $(BUILD))
 
 $(BUILD)/obj-pic/lib/%.o: lib/%.c $(wildcard lib/include/rangeslam/*.h) $(shell find lib/src -name '*.h')
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_CORE) -fPIC -c $< -o $@
 
-# Only the public rs_ API is exported? No: internal rs_ symbols stay visible too (C has no module
-# boundary), but the heap check holds for the shared objects as for the archive.
+# The heap check of lib/lib.mk, repeated for the objects the shared library is made of.
 $(LIB_SO_REAL): $(LIB_PIC_OBJS)
 	@if nm -u $(LIB_PIC_OBJS) | grep -Ew 'malloc|calloc|realloc|free|aligned_alloc'; then \
 		echo "lib/ references the heap"; exit 1; fi
@@ -62,12 +62,8 @@ uninstall: ## remove what `make install PREFIX=...` put in place
 		$(addprefix $(DESTDIR)$(PREFIX)/bin/,$(notdir $(INSTALL_PROGRAMS)))
 	-rmdir $(DESTDIR)$(PREFIX)/include/rangeslam 2>/dev/null
 
-# Installs into a temporary prefix, builds docs/examples/minimal_slam.c with pkg-config (shared and
-# static) and runs both.
+# tests/python/test_install.py (also part of test-py) installs into a temporary prefix, builds
+# docs/examples/minimal_slam.c with pkg-config (shared and static) and runs both.
 .PHONY: test-install
-test-install: $(LIB) $(LIB_SO) $(INSTALL_PROGRAMS) ## install into a temp prefix; build and run the pkg-config example
-	@tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; \
-	$(MAKE) --no-print-directory -s install PREFIX=$$tmp/prefix >/dev/null && \
-	RANGESLAM_PREFIX=$$tmp/prefix $(PY) -m pytest -q tests/python/test_install.py $(PYTEST_ARGS)
-
-TEST_TARGETS += test-install
+test-install: .venv/.stamp $(LIB) $(INSTALL_PROGRAMS) ## install into a temp prefix; build and run the pkg-config example
+	@$(PY) -m pytest -q tests/python/test_install.py $(PYTEST_ARGS)

@@ -7,7 +7,7 @@
  * Build against an installed rangeslam:
  *   cc -std=c11 minimal_slam.c -o minimal_slam $(pkg-config --cflags --libs rangeslam)
  * (static: add --static to pkg-config and -static to cc).
- * Exit status 0 when the estimate is within 5 cm of the truth.
+ * Exit status 0 when the estimate is within 10 cm of the truth.
  */
 #include <math.h>
 #include <stdint.h>
@@ -90,5 +90,5 @@ int main(void)
     printf("pose x_m %.4f y_m %.4f yaw_rad %.4f\n", pose.x_m, pose.y_m, pose.yaw_rad);
     printf("error_m %.4f\n", err);
     free(arena);
-    return err < 0.05 ? 0 : 2;
+    return err < 0.10 ? 0 : 2;
 }

@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import tempfile
 from pathlib import Path
 
 from ..errors import InputError
 from ..parameters import ALGORITHMS, load_parameters, normalise
 from ..slam_runner import run_slam
+from ..tum import convert_trajectory
 
 EPILOG = """examples:
   rangeslam run --log intel.log.gz --map-out out/intel.pgm --traj-out out/intel.txt
   rangeslam run --log sim/log.carmen --profile tuned.yaml --map-out out/map.pgm
   rangeslam run --log exp1.dat --format hokuyo --set max_range=4 --map-out out/exp1.pgm
+  rangeslam run --log sim/log.carmen --map-out out/map.pgm --tum-out out/traj.tum   # then: evo_traj tum
 
 LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz) or a Hokuyo rover log. MAP.pgm gets a
-MAP.yaml beside it (ROS map_server). TRAJ has one `stamp x y theta` line per scan.
+MAP.yaml beside it (ROS map_server). TRAJ has one `stamp x y theta` line per scan;
+TUM the same poses as `stamp x y z qx qy qz qw` (z = 0, rotation about z), what evo reads.
 `rs_run --list-keys` (in build/bin) lists every parameter with its bounds and default.
 """
 
@@ -29,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--algorithm", choices=sorted(ALGORITHMS), help="front-end (default: the profile's, else graph)")
     p.add_argument("--map-out", required=True, help="map PGM path (a YAML is written beside it)")
     p.add_argument("--traj-out", help="trajectory output, one `stamp x y theta` line per scan")
+    p.add_argument("--tum-out", help="trajectory in TUM format (`stamp x y z qx qy qz qw`, for evo)")
     p.add_argument("--seed", type=int, help="seed of the core's PRNG")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one parameter")
     p.add_argument("--format", default="auto", choices=["auto", "carmen", "hokuyo"], help="log format")
@@ -53,14 +58,27 @@ def run(args: argparse.Namespace) -> int:
     Path(args.map_out).parent.mkdir(parents=True, exist_ok=True)
     if args.traj_out:
         Path(args.traj_out).parent.mkdir(parents=True, exist_ok=True)
+    if args.tum_out:
+        Path(args.tum_out).parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="rangeslam-run-") as tmp:
+        traj_out = args.traj_out or (str(Path(tmp) / "traj.txt") if args.tum_out else None)
+        _run(args, params, traj_out)
+    return 0
+
+
+def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> None:
     algorithm = ALGORITHMS[args.algorithm] if args.algorithm else None
-    result = run_slam(args.log, map_out=args.map_out, traj_out=args.traj_out, params=params, seed=args.seed,
+    result = run_slam(args.log, map_out=args.map_out, traj_out=traj_out, params=params, seed=args.seed,
                       algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
                       no_odom=args.no_odom, quiet=False)
     print(result.stdout, end="")
     if result.stderr:
         print(result.stderr, end="")
     print(f"map            {result.map_pgm} (+ {result.map_yaml.name})" if result.map_yaml else "")
-    if result.trajectory:
+    if result.trajectory and args.traj_out:
         print(f"trajectory     {result.trajectory}")
-    return 0
+    if args.tum_out:
+        if not traj_out or not Path(traj_out).is_file():
+            raise InputError("the run wrote no trajectory to convert to TUM")
+        n = convert_trajectory(traj_out, args.tum_out)
+        print(f"tum trajectory {args.tum_out} ({n} poses)")

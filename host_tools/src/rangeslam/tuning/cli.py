@@ -15,10 +15,16 @@ EPILOG = """examples:
   tune-profile --space paper5 --data D.yaml --budget 100 --out P.yaml --resume        # continue a stopped study
   tune-profile --space paper5 --data D.yaml --budget 40 --out P.yaml --scheduler tcp://10.0.0.5:8786
   tune-profile --space paper5 --data D.yaml --budget 20 --out P.yaml --runner synthetic   # dry run, no core
+  tune-profile --space carto.yaml --data D.yaml --budget 60 --out carto_best.yaml \
+      --runner './run_carto.sh {profile} {log} {map_base}' --render-template carto.lua.in   # another system
   tune-profile transfer --space paper5 --data D.yaml --train intel,aces --validate csail --budget 40 --out T.yaml
 
 The trial database and per-trial files go to --workdir (default: PROFILE.tuning/ beside --out).
 Search spaces shipped: paper5 (the paper's five), graph12 (plus the local matcher). See docs/tuning.md.
+A command runner gets {profile} {log} {gt} {map} {map_pgm} {map_base} {traj} {workdir} {seed} {dataset}
+{python}; it must write the map_server map {map}, which `rangeslam eval` scores against the data file's
+ground truth. --render-template fills a configuration file's {{name}} placeholders with the trial's
+parameters (an external space: `schema: external`, see docs/tuning.md).
 """
 
 
@@ -34,7 +40,11 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786")
     p.add_argument("--resume", action="store_true", help="continue the study in --workdir")
     p.add_argument("--runner", default="slam",
-                   help="slam (rangeslam run + eval), synthetic[:k=v,...] (test function), or module:Class")
+                   help="slam (rangeslam run + eval), synthetic[:k=v,...] (test function), module:Class, "
+                        "or a command template with placeholders, e.g. 'my_slam {profile} {log} {map}'")
+    p.add_argument("--render-template", type=Path, metavar="FILE",
+                   help="configuration template ({{name}} placeholders) a command runner's {profile} is "
+                        "rendered from; the best parameters are also rendered beside --out")
     p.add_argument("--metric", choices=("chamfer_mean_m", "chamfer_median_m"),
                    help="overrides the data file's metric")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -77,7 +87,7 @@ def _setup(args: argparse.Namespace):
     data = load_data(args.data, check_files=False)
     if args.metric:
         data.metric = args.metric
-    runner = make_runner(args.runner, space, data)
+    runner = make_runner(args.runner, space, data, args.render_template)
     if getattr(runner, "needs_files", True):
         check_files(data)
     workdir = args.workdir or args.out.with_name(args.out.stem + ".tuning")
@@ -88,6 +98,7 @@ def _tune(args: argparse.Namespace) -> int:
     from .engine import initial_design_size
     from .profile import write_profile
     from .report import write_report
+    from .runners import CommandRunner
     from .study import Study
 
     space, data, runner, workdir = _setup(args)
@@ -107,6 +118,10 @@ def _tune(args: argparse.Namespace) -> int:
     write_profile(args.out, study.profile_params(best.params), data.sensor, meta)
     print(f"best trial {best.id}: {data.metric} {best.value:.4g} (predicted {res.predicted_mean:.4g} "
           f"± {res.predicted_sd:.2g}); profile written to {args.out}")
+    if isinstance(runner, CommandRunner) and runner.render is not None:
+        cfg = runner.write_config(study.profile_params(best.params),
+                                  args.out.with_name(f"{args.out.stem}.{runner.config_name()}"))
+        print(f"best configuration rendered to {cfg}")
     for k in space.names:
         print(f"  {k} = {best.params[k]}")
     if args.report:

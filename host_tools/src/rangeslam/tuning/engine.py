@@ -15,7 +15,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.stats import qmc
+from scipy.stats import qmc, yeojohnson_normmax
 from threadpoolctl import threadpool_limits
 
 from .acquisition import log_ei, log_ei_and_grad, maximise
@@ -27,12 +27,13 @@ def initial_design_size(dim: int, budget: int) -> int:
     """Sobol trials before the GP takes over.
 
     Quadratic in the dimension like the paper's design: (d+1)(d+2)/2, the number of coefficients of a
-    full quadratic response surface in d parameters. Capped at a quarter of the budget so that at least
-    three quarters go to BO, but never below d+1 (the fewest points that pin down a trend in every
-    direction), and never above the budget. paper5 (d=5): 21; with budget 60: 15.
+    full quadratic response surface in d parameters, but capped at max(2d+1, budget/10): beyond that
+    the GP learns more from its own proposals than from more space-filling points (Ax's legacy rule is
+    max(5, min(2d, budget/5))). Never below d+1 (the fewest points that pin down a trend in every
+    direction), never above the budget. d=2: 5; d=6 with 100: 13; paper5 (d=5) with 60: 11.
     """
     quad = (dim + 1) * (dim + 2) // 2
-    return max(1, min(budget, max(min(quad, budget // 4), dim + 1)))
+    return max(1, min(budget, max(min(quad, max(2 * dim + 1, budget // 10)), dim + 1)))
 
 
 @dataclass
@@ -63,16 +64,77 @@ class EngineOptions:
     fit_random_starts: int = 2  # prior draws on top of the warm start and the prior mode
     large_n: int = 120          # above this many points: warm start only (fits cost O(n^3))
     winsorize: float = 1.5      # clip the bad tail at Q3 + w IQR before fitting (Ax: 1.5); 0 = off
+    power_transform: bool = True  # Yeo-Johnson on the standardised outcomes (HEBO): skew hides basins
     priors: Priors = field(default_factory=Priors)
+
+
+def _yj(x: np.ndarray, lam: float) -> np.ndarray:
+    """Yeo-Johnson power transform."""
+    x = np.asarray(x, float)
+    pos = x >= 0
+    out = np.empty_like(x)
+    out[pos] = np.log1p(x[pos]) if abs(lam) < 1e-9 else ((x[pos] + 1.0) ** lam - 1.0) / lam
+    out[~pos] = (-np.log1p(-x[~pos]) if abs(lam - 2.0) < 1e-9
+                 else -((1.0 - x[~pos]) ** (2.0 - lam) - 1.0) / (2.0 - lam))
+    return out
+
+
+def _yj_slope(x: np.ndarray, lam: float) -> np.ndarray:
+    x = np.asarray(x, float)
+    return np.where(x >= 0, (np.abs(x) + 1.0) ** (lam - 1.0), (np.abs(x) + 1.0) ** (1.0 - lam))
+
+
+def _yj_inv(t: np.ndarray, lam: float) -> np.ndarray:
+    t = np.asarray(t, float)
+    pos = t >= 0
+    out = np.empty_like(t)
+    out[pos] = np.expm1(t[pos]) if abs(lam) < 1e-9 else np.maximum(lam * t[pos] + 1.0, 1e-12) ** (1.0 / lam) - 1.0
+    out[~pos] = (-np.expm1(-t[~pos]) if abs(lam - 2.0) < 1e-9
+                 else 1.0 - np.maximum(1.0 - (2.0 - lam) * t[~pos], 1e-12) ** (1.0 / (2.0 - lam)))
+    return out
 
 
 @dataclass
 class Standardiser:
+    """Raw values -> model outcomes: standardise, optionally Yeo-Johnson (lam), standardise again."""
+
     mean: float
     std: float
+    lam: float | None = None
+    mean2: float = 0.0
+    std2: float = 1.0
+
+    @classmethod
+    def fit(cls, v: np.ndarray, power: bool) -> Standardiser:
+        v = np.asarray(v, float)
+        std = float(np.std(v))
+        st = cls(float(np.mean(v)), std if std > 1e-12 else 1.0)
+        if power and len(v) >= 4 and std > 1e-12:
+            s = (v - st.mean) / st.std
+            st.lam = float(np.clip(yeojohnson_normmax(s), -1.0, 3.0))
+            t = _yj(s, st.lam)
+            st.mean2, sd2 = float(np.mean(t)), float(np.std(t))
+            st.std2 = sd2 if sd2 > 1e-12 else 1.0
+        return st
 
     def y(self, v: np.ndarray) -> np.ndarray:
-        return (np.asarray(v, float) - self.mean) / self.std
+        s = (np.asarray(v, float) - self.mean) / self.std
+        return s if self.lam is None else (_yj(s, self.lam) - self.mean2) / self.std2
+
+    def sem(self, v: np.ndarray, sem: np.ndarray) -> np.ndarray:
+        """Standard errors on the model scale (first order)."""
+        s = (np.asarray(v, float) - self.mean) / self.std
+        slope = 1.0 if self.lam is None else _yj_slope(s, self.lam) / self.std2
+        return np.asarray(sem, float) / self.std * slope
+
+    def raw(self, z: np.ndarray) -> np.ndarray:
+        z = np.asarray(z, float)
+        s = z if self.lam is None else _yj_inv(z * self.std2 + self.mean2, self.lam)
+        return s * self.std + self.mean
+
+    def raw_sd(self, z: np.ndarray, sd: np.ndarray) -> np.ndarray:
+        """A model-scale sd mapped to raw units (half the width of the mapped +-1 sd interval)."""
+        return 0.5 * np.abs(self.raw(np.asarray(z) + sd) - self.raw(np.asarray(z) - sd))
 
 
 class Optimizer:
@@ -109,11 +171,10 @@ class Optimizer:
             cap = q3 + self.options.winsorize * (q3 - q1)
         y = np.where(ok, np.minimum(vals, cap), 0.0)
         y[~ok] = np.max(y[ok])  # a failure is modelled as the worst plausible result
-        mean, std = float(np.mean(y)), float(np.std(y))
-        st = Standardiser(mean, std if std > 1e-12 else 1.0)
+        st = Standardiser.fit(y, self.options.power_transform)
         sem = np.array([o.sem if (o.sem is not None and ok[i]) else 0.0 for i, o in enumerate(obs)], float)
         X = np.array([o.u for o in obs], float)
-        return X, st.y(y), (sem / st.std) ** 2, st
+        return X, st.y(y), st.sem(y, sem) ** 2, st
 
     def fit(self, obs: list[Observation], rng: np.random.Generator) -> tuple[GaussianProcess, Standardiser]:
         X, y, noise, st = self._targets(obs)
@@ -157,12 +218,21 @@ class Optimizer:
     def _propose(self, gp: GaussianProcess, st: Standardiser, n_obs: int, rng: np.random.Generator
                  ) -> Proposal:
         o = self.options
-        d = self.space.dim
-        mu_obs = gp.predict(gp.X[:n_obs])[0]
+        Xo = gp.X[:n_obs]
+        mu_obs = gp.predict(Xo)[0]
         best = float(np.min(mu_obs))  # noisy incumbent: best posterior mean over observed points
-        top = gp.X[np.argsort(mu_obs)[: min(5, n_obs)]]
+        u, mu, var, val = self._ei_step(gp, best, Xo[np.argsort(mu_obs)[:5]], rng)
+        return Proposal(u, "gp", float(st.raw(mu)), float(st.raw_sd(mu, math.sqrt(var))), float(val))
+
+    def _ei_step(self, gp: GaussianProcess, best: float, top: np.ndarray, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, float, float, float]:
+        """The lattice point with the highest log EI over `best` (model scale) and its mean, variance
+        and log EI: multi-start optimisation with extra raw samples around `top`, then the integer
+        neighbours of the five best end points."""
+        o = self.options
+        d = self.space.dim
         local = []
-        if o.local_samples:
+        if o.local_samples and len(top):
             per = max(1, o.local_samples // (2 * len(top)))
             for scale in (0.02, 0.1):
                 local.append(np.repeat(top, per, axis=0) + scale * rng.standard_normal((per * len(top), d)))
@@ -173,15 +243,12 @@ class Optimizer:
         mu, var = gp.predict(cands)
         vals = log_ei(mu, var, best)
         order = np.argsort(-vals)
-        seen = gp.X
         choice = order[0]
         for j in order:  # skip points already observed or pending when an alternative exists
-            if np.min(np.max(np.abs(seen - cands[j]), axis=1)) > 1e-9:
+            if np.min(np.max(np.abs(gp.X - cands[j]), axis=1)) > 1e-9:
                 choice = j
                 break
-        u = cands[choice]
-        return Proposal(u, "gp", float(mu[choice] * st.std + st.mean), float(math.sqrt(var[choice]) * st.std),
-                        float(vals[choice]))
+        return cands[choice], float(mu[choice]), float(var[choice]), float(vals[choice])
 
     # ------------------------------------------------------------------ recommendation
     @threadpool_limits.wrap(limits=1, user_api="blas")
@@ -196,4 +263,4 @@ class Optimizer:
         gp, st = self.fit(obs, np.random.default_rng([self.seed, len(obs), 7]))
         mu, var = gp.predict(np.array([obs[i].u for i in ok]))
         j = int(np.argmin(mu))
-        return ok[j], float(mu[j] * st.std + st.mean), float(math.sqrt(var[j]) * st.std)
+        return ok[j], float(st.raw(mu[j])), float(st.raw_sd(mu[j], math.sqrt(var[j])))

@@ -103,7 +103,7 @@ def _dataset_rows(data: DataSpec, best: TrialRow, base: TrialRow | None) -> list
 
 def build_blocks(res: StudyResult, space: SearchSpace, data: DataSpec, n_init: int, plots: list[str],
                  overlay: str | None) -> list[Block]:
-    schema = load_keys()
+    schema = None if space.external else load_keys()
     rows = res.trials
     n_failed = sum(r.status == "failed" for r in rows)
     best = res.best
@@ -120,7 +120,7 @@ def build_blocks(res: StudyResult, space: SearchSpace, data: DataSpec, n_init: i
         ("h2", "Table I: parameters"),
         ("table", ["parameter", "range", "scale", "type", "default", "tuned"],
          [[p.name, f"{_fmt(p.low)} – {_fmt(p.high)}", "log" if p.log else "linear", p.type,
-           _fmt(int(schema[p.name].default) if p.is_int else schema[p.name].default), _fmt(best.params[p.name])]
+           _fmt(space.default_of(p, schema)), _fmt(best.params[p.name])]
           for p in space.params]),
         ("h2", "Table II: error per dataset (m)"),
         ("table", ["dataset", "default mean", "default median", "tuned mean", "tuned median",
@@ -158,23 +158,36 @@ def render_markdown(blocks: list[Block]) -> str:
     return "\n".join(out)
 
 
+def _anchor(title: str) -> str:
+    return "-".join("".join(c if c.isalnum() else " " for c in title.lower()).split())
+
+
 def render_html(blocks: list[Block], title: str) -> str:
+    """A self-contained page: every section in the contents, every plot linked to its full-size PNG,
+    the Markdown version linked at the end (all relative, so the directory can be moved)."""
     e = html.escape
-    head = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title><style>"
+    head = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{e(title)}</title><style>"
             "body{font-family:sans-serif;max-width:60em;margin:2em auto}table{border-collapse:collapse}"
             "td,th{border:1px solid #999;padding:2px 6px;text-align:right}td:first-child{text-align:left}"
+            "img{max-width:100%}nav li{display:inline;margin-right:1em}"
             "</style></head><body>")
     out = [head]
+    sections = [b[1] for b in blocks if b[0] == "h2"]
     for b in blocks:
-        if b[0] in ("h1", "h2", "p"):
+        if b[0] == "h2":
+            out.append(f"<h2 id='{e(_anchor(b[1]))}'>{e(b[1])}</h2>")
+        elif b[0] in ("h1", "p"):
             out.append(f"<{b[0]}>{e(b[1])}</{b[0]}>")
+            if b[0] == "h1":
+                out.append("<nav><ul>" + "".join(f"<li><a href='#{e(_anchor(t))}'>{e(t)}</a></li>"
+                                                 for t in sections) + "</ul></nav>")
         elif b[0] == "img":
-            out.append(f"<p><img src='{e(b[1])}' alt='{e(b[2])}'></p>")
+            out.append(f"<p><a href='{e(b[1])}'><img src='{e(b[1])}' alt='{e(b[2])}'></a></p>")
         elif b[0] == "table":
             out.append("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in b[1]) + "</tr>")
             out.extend("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in b[2])
             out.append("</table>")
-    out.append("</body></html>")
+    out.append("<hr><p><a href='report.md'>This report as Markdown</a></p></body></html>")
     return "\n".join(out)
 
 

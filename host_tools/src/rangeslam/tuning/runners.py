@@ -2,8 +2,10 @@
 
 A runner is any picklable object with run(params, dataset, seed, workdir) -> TrialResult, so trials
 can go to local processes or Dask workers. `SlamRunner` calls the host tools as subprocesses
-(`rangeslam run`, then `rangeslam eval`); `SyntheticRunner` is a noisy test function of the unit-cube
-coordinates for dry runs and tests without the core.
+(`rangeslam run`, then `rangeslam eval`); `CommandRunner` runs any command template (another SLAM
+system, with its configuration rendered from a template) and scores its map with the same
+`rangeslam eval`; `SyntheticRunner` is a noisy test function of the unit-cube coordinates for dry runs
+and tests without the core.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import importlib
 import json
 import math
 import os
+import re
+import shlex
 import socket
 import subprocess
 import sys
@@ -81,17 +85,12 @@ class SlamRunner:
         t0 = time.monotonic()
         workdir.mkdir(parents=True, exist_ok=True)
         res = TrialResult(dataset.name, seed, None, worker=worker_id())
-        profile = workdir / "profile.yaml"
-        profile.write_text(yaml.safe_dump(dict(params), sort_keys=True), encoding="utf-8")
-        map_pgm, map_yaml = workdir / "map.pgm", workdir / "map.yaml"
-        out_json, overlay = workdir / "eval.json", workdir / "overlay.png"
-        code, msg = self._call(["run", "--log", str(dataset.log), "--profile", str(profile),
-                                "--map-out", str(map_pgm), "--traj-out", str(workdir / "traj.txt"),
-                                "--seed", str(seed)], self.timeout_s)
-        if code != 0:
-            res.failed, res.reason = True, f"slam run failed ({'exit ' + str(code) if code > 0 else msg}): {msg}"
+        map_yaml, out_json, overlay = workdir / "map.yaml", workdir / "eval.json", workdir / "overlay.png"
+        failure = self._make_map(params, dataset, seed, workdir)
+        if failure:
+            res.failed, res.reason = True, failure
         elif not map_yaml.is_file():
-            res.failed, res.reason = True, "slam run wrote no map"
+            res.failed, res.reason = True, f"{self._what} wrote no map ({map_yaml.name})"
         else:
             res.map_yaml = str(map_yaml)
             code, msg = self._call(["eval", "--map", str(map_yaml), "--gt", str(dataset.gt), "--json",
@@ -104,6 +103,19 @@ class SlamRunner:
             res.overlay = str(overlay)
         res.seconds = time.monotonic() - t0
         return res
+
+    _what = "slam run"
+
+    def _make_map(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> str:
+        """Writes workdir/map.yaml (+ .pgm); returns why it failed, or ''."""
+        profile = workdir / "profile.yaml"
+        profile.write_text(yaml.safe_dump(dict(params), sort_keys=True), encoding="utf-8")
+        code, msg = self._call(["run", "--log", str(dataset.log), "--profile", str(profile),
+                                "--map-out", str(workdir / "map.pgm"), "--traj-out", str(workdir / "traj.txt"),
+                                "--seed", str(seed)], self.timeout_s)
+        if code != 0:
+            return f"slam run failed ({'exit ' + str(code) if code > 0 else msg}): {msg}"
+        return ""
 
     def _read_metrics(self, res: TrialResult, out_json: Path) -> None:
         try:
@@ -118,6 +130,142 @@ class SlamRunner:
             res.failed, res.reason = True, f"eval gave no finite {self.metric} (diverged map?)"
         else:
             res.value = v
+
+
+#: what a --runner command template may name; {python} is this interpreter (portable scripts)
+PLACEHOLDERS = ("profile", "log", "gt", "map", "map_pgm", "map_base", "traj", "workdir", "seed", "dataset",
+                "python")
+_CMD_FIELD = re.compile(r"\{\{|\}\}|\{([^{}]*)\}")
+_TEMPLATE_FIELD = re.compile(r"\{\{\s*([A-Za-z_][\w.\-]*)\s*\}\}")
+_TEMPLATE_SUFFIXES = (".in", ".tmpl", ".template", ".j2")
+
+
+def _fill_command(token: str, values: dict[str, str], where: str) -> str:
+    """One argument of a command template: {name} -> its value, {{ and }} -> literal braces."""
+    def sub(m: re.Match[str]) -> str:
+        if m.group(0) in ("{{", "}}"):
+            return m.group(0)[0]
+        name = m.group(1)
+        if name not in values:
+            raise InputError(f"{where}: unknown placeholder {{{name}}} (known: "
+                             + " ".join(f"{{{p}}}" for p in PLACEHOLDERS) + ")")
+        return values[name]
+    return _CMD_FIELD.sub(sub, token)
+
+
+def format_value(v: Any) -> str:
+    """A parameter as configuration text: Lua/YAML booleans, integers as integers, reals with the
+    shortest round-trip digits."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise InputError(f"cannot render the non-finite value {v!r}")
+        return repr(v)
+    return str(v)
+
+
+def template_fields(text: str) -> list[str]:
+    """The {{name}} placeholders of a configuration template, in order of appearance, once each."""
+    return list(dict.fromkeys(_TEMPLATE_FIELD.findall(text)))
+
+
+def render_template(text: str, values: dict[str, Any], where: str = "template") -> str:
+    """Replaces every {{name}} by values[name]; a name without a value is an InputError."""
+    missing = [n for n in template_fields(text) if n not in values]
+    if missing:
+        raise InputError(f"{where}: no value for {', '.join('{{' + n + '}}' for n in missing)}")
+    return _TEMPLATE_FIELD.sub(lambda m: format_value(values[m.group(1)]), text)
+
+
+def rendered_name(template: Path) -> str:
+    """carto.lua.in -> carto.lua; a name without a template suffix stays as it is."""
+    name = template.name
+    for suf in _TEMPLATE_SUFFIXES:
+        if name.endswith(suf) and len(name) > len(suf):
+            return name[: -len(suf)]
+    return name
+
+
+@dataclass
+class CommandRunner(SlamRunner):
+    """Runs an external command per trial, then scores its map with `rangeslam eval` like SlamRunner.
+
+    The command template is split like a shell line (no shell runs it) and each argument gets its
+    placeholders: {profile} the parameter file (profile.yaml with the flat parameters, or the rendered
+    --render-template file), {log} and {gt} the dataset's files, {map} the map YAML to write
+    (map_server format, beside {map_pgm}; {map_base} is the path without suffix, as map_saver -f
+    takes it), {traj} a trajectory path, {workdir} the trial directory (also the working
+    directory), {seed}, {dataset} and {python}. The command must exit 0 and write {map}."""
+
+    template: str = ""
+    render: str | None = None  # path of a configuration template with {{name}} placeholders
+    template_text: str = ""
+    argv: tuple[str, ...] = ()
+
+    _what = "runner command"
+
+    def __post_init__(self) -> None:
+        try:
+            self.argv = tuple(shlex.split(self.template))
+        except ValueError as exc:
+            raise InputError(f"--runner {self.template!r}: {exc}") from exc
+        if not self.argv:
+            raise InputError("--runner: empty command")
+        dummy = {p: p for p in PLACEHOLDERS}
+        for tok in self.argv:
+            _fill_command(tok, dummy, f"--runner {self.template!r}")
+        if self.render is not None:
+            path = Path(self.render)
+            try:
+                self.template_text = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise InputError(f"--render-template {path}: cannot read: {exc}") from exc
+            if not template_fields(self.template_text):
+                raise InputError(f"--render-template {path}: no {{{{name}}}} placeholder in it")
+
+    def check_fields(self, known: set[str]) -> None:
+        """Every {{name}} of the template is a parameter (tuned, fixed or base) or a trial field."""
+        unknown = [n for n in template_fields(self.template_text) if n not in known | {"seed", "dataset"}]
+        if unknown:
+            raise InputError(f"--render-template {self.render}: {', '.join('{{' + n + '}}' for n in unknown)} "
+                             "is neither a parameter of the space, a fixed or base-profile key, nor "
+                             "{{seed}}/{{dataset}}")
+
+    def write_config(self, params: dict[str, Any], path: Path, seed: int = 0, dataset: str = "") -> Path:
+        """Writes the parameter file a run gets (rendered template, or flat YAML) to path."""
+        if self.render is None:
+            path.write_text(yaml.safe_dump(dict(params), sort_keys=True), encoding="utf-8")
+        else:
+            values = {**params, "seed": seed, "dataset": dataset}
+            path.write_text(render_template(self.template_text, values, str(self.render)), encoding="utf-8")
+        return path
+
+    def config_name(self) -> str:
+        return rendered_name(Path(self.render)) if self.render is not None else "profile.yaml"
+
+    def _make_map(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> str:
+        profile = self.write_config(params, workdir / self.config_name(), seed, dataset.name)
+        values = {"profile": str(profile), "log": str(dataset.log), "gt": str(dataset.gt),
+                  "map": str(workdir / "map.yaml"), "map_pgm": str(workdir / "map.pgm"),
+                  "map_base": str(workdir / "map"), "traj": str(workdir / "traj.txt"),
+                  "workdir": str(workdir), "seed": str(seed), "dataset": dataset.name,
+                  "python": sys.executable}
+        argv = [_fill_command(tok, values, "--runner") for tok in self.argv]
+        log = workdir / "runner.log"
+        try:
+            with log.open("w", encoding="utf-8") as fh:
+                proc = subprocess.run(argv, cwd=workdir, stdout=fh, stderr=subprocess.STDOUT, text=True,
+                                      timeout=self.timeout_s, check=False)
+        except subprocess.TimeoutExpired:
+            return f"runner command timed out after {self.timeout_s:g} s"
+        except OSError as exc:
+            return f"runner command could not start: {exc}"
+        if proc.returncode != 0:
+            return f"runner command failed (exit {proc.returncode}): {_tail(log.read_text(encoding='utf-8'))}"
+        return ""
 
 
 @dataclass
@@ -160,8 +308,22 @@ class SyntheticRunner:
         return res
 
 
-def make_runner(spec: str, space: SearchSpace, data: DataSpec) -> Runner:
-    """'slam' (default), 'synthetic[:key=value,...]' or 'package.module:Class[:key=value,...]'."""
+def is_command(spec: str) -> bool:
+    return spec.startswith("cmd:") or "{" in spec
+
+
+def make_runner(spec: str, space: SearchSpace, data: DataSpec, render: str | Path | None = None) -> Runner:
+    """'slam' (default), 'synthetic[:key=value,...]', 'package.module:Class[:key=value,...]', or a
+    command template ('cmd:...' or anything with a {placeholder}; see CommandRunner). render: a
+    configuration template for the command runner."""
+    if is_command(spec):
+        runner = CommandRunner(metric=data.metric, timeout_s=data.timeout_s,
+                               template=spec.removeprefix("cmd:"),
+                               render=None if render is None else str(render))
+        runner.check_fields(set(space.names) | set(space.fixed) | set(data.base_profile))
+        return runner
+    if render is not None:
+        raise InputError("--render-template needs a command runner (--runner 'CMD {profile} ...')")
     name, _, opts = spec.partition(":")
     if ":" in opts and "=" not in opts.split(":")[0]:  # module:Class:opts
         cls_name, _, opts = opts.partition(":")
@@ -184,7 +346,8 @@ def make_runner(spec: str, space: SearchSpace, data: DataSpec) -> Runner:
         raise InputError(f"--runner {spec}: {exc}") from exc
     except (ImportError, AttributeError) as exc:
         raise InputError(f"--runner {spec}: cannot load: {exc}") from exc
-    raise InputError(f"--runner {spec}: unknown runner (slam, synthetic, or module:Class)")
+    raise InputError(f"--runner {spec}: unknown runner (slam, synthetic, module:Class, or a command "
+                     "template with {placeholders})")
 
 
 @dataclass

@@ -1,5 +1,8 @@
 """Search spaces: which schema keys are tuned, over which range, as int or real, on a log scale or not.
 
+A space with `schema: external` tunes another system's parameters (through a command runner): its
+names are not checked against the core's schema, and `default:` per parameter gives the baseline.
+
 The optimiser works on the unit cube. Log-scaled parameters are transformed (natural log) before the
 affine map to [0, 1]. An integer parameter v in [low, high] owns the cell [v - 0.5, v + 0.5] (in the
 transformed scale), so every integer gets the same share of the cube and rounding is exact.
@@ -65,6 +68,8 @@ class SearchSpace:
     name: str = "space"
     fixed: dict[str, float] = field(default_factory=dict)
     source: str = ""
+    external: bool = False  # parameters of another system, not the core's schema keys
+    defaults: dict[str, float] = field(default_factory=dict)  # `default:` of the YAML, by name
 
     @property
     def dim(self) -> int:
@@ -124,10 +129,23 @@ class SearchSpace:
             pts = np.array(rows)
         return np.unique(pts, axis=0)
 
+    def default_of(self, p: Param, schema: dict[str, SchemaKey] | None = None) -> float | int | None:
+        """The untuned value of p: the YAML's `default:`, else the core's schema default (None for an
+        external parameter without one)."""
+        if p.name in self.defaults:
+            v = self.defaults[p.name]
+        elif self.external:
+            return None
+        else:
+            v = (schema if schema is not None else load_keys())[p.name].default
+        return int(v) if p.is_int else float(v)
+
     def digest(self) -> str:
         """Identity of the space for the trial database (a resume must use the same space)."""
-        blob = json.dumps({"params": [p.__dict__ for p in self.params], "fixed": self.fixed},
-                          sort_keys=True)
+        doc: dict[str, Any] = {"params": [p.__dict__ for p in self.params], "fixed": self.fixed}
+        if self.external or self.defaults:  # absent for older spaces: their digests stay the same
+            doc.update(external=self.external, defaults=self.defaults)
+        blob = json.dumps(doc, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -143,15 +161,16 @@ def _as_number(value: Any, where: str) -> float:
     return float(value)
 
 
-def validate_param(p: Param, schema: dict[str, SchemaKey], where: str) -> None:
-    key = schema.get(p.name)
-    if key is None:
+def validate_param(p: Param, schema: dict[str, SchemaKey] | None, where: str) -> None:
+    """Range and type checks; against the core's schema unless schema is None (external space)."""
+    key = schema.get(p.name) if schema is not None else None
+    if key is None and schema is not None:
         close = [n for n in schema if n.split(".")[-1] == p.name.split(".")[-1]]
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise InputError(f"{where}: unknown parameter {p.name!r}: not a key of the core's schema{hint}")
     if p.type not in ("int", "real"):
         raise InputError(f"{where}: type must be 'int' or 'real', got {p.type!r}")
-    if key.type == "int" and p.type != "int":
+    if key is not None and key.type == "int" and p.type != "int":
         raise InputError(f"{where}: {p.name} is an integer in the core's schema: use type: int")
     if p.low == p.high:
         raise InputError(f"{where}: empty range [{p.low:g}, {p.high:g}]")
@@ -161,7 +180,7 @@ def validate_param(p: Param, schema: dict[str, SchemaKey], where: str) -> None:
         raise InputError(f"{where}: log scale needs low > 0, got {p.low:g}")
     if p.is_int and (p.low != math.floor(p.low) or p.high != math.floor(p.high)):
         raise InputError(f"{where}: integer parameter needs integer bounds, got [{p.low:g}, {p.high:g}]")
-    if p.low < key.low or p.high > key.high:
+    if key is not None and (p.low < key.low or p.high > key.high):
         raise InputError(f"{where}: range [{p.low:g}, {p.high:g}] leaves the schema's bounds "
                          f"[{key.low:g}, {key.high:g}] of {p.name}")
 
@@ -172,13 +191,18 @@ def space_from_mapping(doc: Any, source: str = "<space>",
     schema = schema if schema is not None else load_keys()
     if not isinstance(doc, dict) or not isinstance(doc.get("parameters"), list) or not doc["parameters"]:
         raise InputError(f"{source}: expected a mapping with a non-empty 'parameters' list")
+    kind = doc.get("schema", "core")
+    if kind not in ("core", "external"):
+        raise InputError(f"{source}: schema must be 'core' (the core's keys) or 'external', got {kind!r}")
+    external = kind == "external"
     params: list[Param] = []
+    defaults: dict[str, float] = {}
     for i, entry in enumerate(doc["parameters"]):
         where = f"{source}: parameters[{i}]"
         if not isinstance(entry, dict) or "name" not in entry:
             raise InputError(f"{where}: expected a mapping with name, low, high")
         where = f"{source}: {entry['name']}"
-        unknown = set(entry) - {"name", "low", "high", "type", "log"}
+        unknown = set(entry) - {"name", "low", "high", "type", "log", "default"}
         if unknown:
             raise InputError(f"{where}: unknown field(s) {', '.join(sorted(unknown))}")
         for req in ("low", "high"):
@@ -187,15 +211,28 @@ def space_from_mapping(doc: Any, source: str = "<space>",
         p = Param(name=str(entry["name"]), low=_as_number(entry["low"], f"{where}: low"),
                   high=_as_number(entry["high"], f"{where}: high"), type=str(entry.get("type", "real")),
                   log=_as_bool(entry.get("log", False), where))
-        validate_param(p, schema, where)
+        validate_param(p, None if external else schema, where)
         if p.name in {q.name for q in params}:
             raise InputError(f"{where}: listed twice")
+        if "default" in entry:
+            d = _as_number(entry["default"], f"{where}: default")
+            if not p.low <= d <= p.high or (p.is_int and d != math.floor(d)):
+                raise InputError(f"{where}: default {entry['default']!r} is not a value of the range "
+                                 f"[{p.low:g}, {p.high:g}]" + (" (an integer)" if p.is_int else ""))
+            defaults[p.name] = int(d) if p.is_int else d
         params.append(p)
     fixed_doc = doc.get("fixed") or {}
     if not isinstance(fixed_doc, dict):
         raise InputError(f"{source}: 'fixed' must be a mapping of schema keys to values")
     fixed: dict[str, float] = {}
     for name, value in fixed_doc.items():
+        if external:
+            if name in {p.name for p in params}:
+                raise InputError(f"{source}: {name} is both tuned and fixed")
+            if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+                raise InputError(f"{source}: fixed: {name} must be a number or a string, got {value!r}")
+            fixed[str(name)] = value
+            continue
         key = schema.get(name)
         if key is None:
             raise InputError(f"{source}: fixed: unknown parameter {name!r}")
@@ -206,8 +243,11 @@ def space_from_mapping(doc: Any, source: str = "<space>",
         if name in {p.name for p in params}:
             raise InputError(f"{source}: {name} is both tuned and fixed")
         fixed[name] = int(v) if key.type == "int" else v
+    extra = set(doc) - {"name", "parameters", "fixed", "schema"}
+    if extra:
+        raise InputError(f"{source}: unknown field(s) {', '.join(sorted(extra))}")
     return SearchSpace(params=params, name=str(doc.get("name", Path(source).stem)), fixed=fixed,
-                       source=source)
+                       source=source, external=external, defaults=defaults)
 
 
 def load_space(path: str | Path) -> SearchSpace:

@@ -51,6 +51,10 @@ class Study:
     progress: bool = True
     options: EngineOptions = field(default_factory=EngineOptions)
 
+    def __post_init__(self) -> None:
+        if self.baseline:
+            self.default_params()  # an external space without defaults fails before any run
+
     def profile_params(self, tuned: dict[str, Any]) -> dict[str, Any]:
         """What one run gets: the data file's base profile, the space's fixed keys, the tuned keys."""
         return {**self.data.base_profile, **self.space.fixed, **tuned}
@@ -58,13 +62,19 @@ class Study:
     def default_params(self) -> dict[str, Any]:
         """The untuned values of the tuned keys: the data file's base profile where it sets them, else
         the schema's defaults (what the core runs without a profile)."""
-        schema = load_keys()
-        return {p.name: self.data.base_profile.get(p.name, int(schema[p.name].default) if p.is_int
-                                                   else schema[p.name].default) for p in self.space.params}
+        schema = None if self.space.external else load_keys()
+        out = {p.name: self.data.base_profile.get(p.name, self.space.default_of(p, schema))
+               for p in self.space.params}
+        missing = [k for k, v in out.items() if v is None]
+        if missing:
+            raise InputError(f"{self.space.source}: no default for {', '.join(missing)}: give each parameter "
+                             "of an external space a 'default:' (the baseline run), or pass --no-baseline")
+        return out
 
     def _check(self, store: TrialStore) -> None:
         schema = load_keys()
-        bad = [k for k in self.data.base_profile if k not in schema and k not in ("sensor",)]
+        bad = [] if self.space.external else [k for k in self.data.base_profile
+                                              if k not in schema and k not in ("sensor",)]
         if bad:
             raise InputError(f"{self.data.source}: base_profile: unknown parameter(s) {', '.join(bad)}")
         ident = {"space": self.space.digest(), "data": self.data.digest(), "seed": self.seed}

@@ -71,7 +71,7 @@ def run_transfer(space: SearchSpace, data: DataSpec, runner: Runner, train: list
     if not validation:
         pool = make_pool(workers, scheduler)
         try:
-            base = {**data.base_profile, **space.fixed}
+            base = {**data.base_profile, **space.defaults, **space.fixed}
             jobs = {}
             for v in validate:
                 sub = data.subset([v])
