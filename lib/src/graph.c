@@ -23,8 +23,6 @@
 #include "internal/scan_match.h"
 #include "rangeslam/rs_pgsolve.h"
 
-enum edge_kind { EDGE_INTRA = 0, EDGE_CHAIN = 1, EDGE_ODOM = 2, EDGE_LOOP = 3 };
-
 typedef struct submap {
     rs_pose2_t local_pose;
     uint32_t num_inserted;
@@ -58,7 +56,6 @@ struct rs_graph {
     uint32_t points_used;
 
     rs_pg_edge_t *edges;
-    uint8_t *edge_kind;
     uint32_t num_edges;
     rs_pose2_t *solve_poses;
     rs_pgsolve_t *solver;
@@ -132,7 +129,6 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
     g->points_cap = cfg->max_stored_points;
     g->points = RS_ARENA_NEW(a, rs_point2f_t, g->points_cap);
     g->edges = RS_ARENA_NEW(a, rs_pg_edge_t, cfg->max_constraints);
-    g->edge_kind = RS_ARENA_NEW(a, uint8_t, cfg->max_constraints);
     g->solve_poses = RS_ARENA_NEW(a, rs_pose2_t, cfg->max_nodes);
     const uint32_t ts = cfg->constraint_builder.grid_size_cells;
     const uint32_t lc_levels = cfg->constraint_builder.branch_and_bound_depth - 1u;
@@ -144,7 +140,7 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
     g->lc_points = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     g->cells = RS_ARENA_NEW(a, int32_t, 2u * cfg->max_beams);
     if (g->touched == NULL || g->nodes == NULL || g->points == NULL || g->edges == NULL ||
-        g->edge_kind == NULL || g->solve_poses == NULL || g->target.cells == NULL ||
+        g->solve_poses == NULL || g->target.cells == NULL ||
         g->target_pyramid == NULL || g->world_points == NULL || g->lc_points == NULL || g->cells == NULL)
         return RS_ERR_NO_MEMORY;
     if ((st = rs_range_filter_init(&g->voxel, &cfg->filter, cfg->max_beams, a)) != RS_OK) return st;
@@ -223,7 +219,7 @@ static void start_submap(rs_graph_t *g, int32_t slot, rs_pose2_t local_pose)
  * Constraints */
 
 static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, double wt, double wr,
-                     uint32_t robust, uint8_t kind)
+                     uint32_t robust)
 {
     RS_ASSERT(g->num_edges < g->cfg.max_constraints);
     rs_pg_edge_t *e = &g->edges[g->num_edges];
@@ -237,7 +233,6 @@ static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, do
     e->info[3] = wt;
     e->info[5] = wr;
     e->robust = robust;
-    g->edge_kind[g->num_edges] = kind;
     g->num_edges++;
 }
 
@@ -348,7 +343,7 @@ static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
     float score = 0.0f;
     rs_pose2_t refined = rs_refine_pose(rs_sample_grid8, &g->target, g->lc_points, n, r.pose, &ro, &score);
     add_edge(g, ci, ni, rs_pose_between(cn->global_pose, refined), cb->loop_closure_translation_weight,
-             cb->loop_closure_rotation_weight, 1, EDGE_LOOP);
+             cb->loop_closure_rotation_weight, 1);
     g->loop_closures++;
     g->travel_at_last_loop_m = g->travel_m;
     return 1;
@@ -511,10 +506,10 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
         /* Consecutive nodes: the local SLAM motion, and (weaker) the odometry. */
         const node_t *prev = &g->nodes[ni - 1];
         add_edge(g, ni - 1, ni, rs_pose_between(prev->local_pose, pose), c->optimization.local_slam_translation_weight,
-                 c->optimization.local_slam_rotation_weight, 0, EDGE_CHAIN);
+                 c->optimization.local_slam_rotation_weight, 0);
         if (nd->has_odom && prev->has_odom && c->optimization.odometry_translation_weight > 0.0f) {
             add_edge(g, ni - 1, ni, rs_pose_between(prev->odom, nd->odom), c->optimization.odometry_translation_weight,
-                     c->optimization.odometry_rotation_weight, 0, EDGE_ODOM);
+                     c->optimization.odometry_rotation_weight, 0);
         }
     }
 
@@ -596,5 +591,6 @@ void rs_graph_fill_stats(const rs_graph_t *g, rs_slam_stats_t *s)
     s->loop_closures = g->loop_closures;
     s->loop_searches = g->loop_searches;
     s->optimizations = g->optimizations;
+    s->loop_closures_skipped = g->loop_skipped_capacity;
     s->points_outside_submap = g->points_outside;
 }

@@ -42,6 +42,7 @@ typedef struct rs_slam_stats {
     uint32_t submaps;
     uint32_t loop_closures;         /* accepted inter-submap constraints */
     uint32_t loop_searches;         /* branch-and-bound searches run */
+    uint32_t loop_closures_skipped; /* searches not run because the constraint pool was full */
     uint32_t optimizations;
     uint32_t capacity_errors;       /* scans refused with RS_ERR_CAPACITY */
     uint64_t arena_used_bytes;
