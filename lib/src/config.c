@@ -40,6 +40,7 @@ static const rs_config_key_t k_keys[] = {
     F32(45, "ceres_scan_matcher.translation_weight", local.translation_weight, 0.0, 1e6, 10.0, "refinement: pull toward the search result"),
     F32(46, "ceres_scan_matcher.rotation_weight", local.rotation_weight, 0.0, 1e6, 40.0, "refinement: pull toward the search result"),
     U32(47, "ceres_scan_matcher.max_num_iterations", local.max_num_iterations, 0, 200, 20, "refinement iterations"),
+    U32(48, "ceres_scan_matcher.translation_anchor", local.translation_anchor, 0, 1, 1, "refinement's translation prior: 0 search result, 1 motion prediction"),
     F32(50, "constraint_builder.sampling_ratio", constraint_builder.sampling_ratio, 0.0, 1.0, 0.3, "fraction of nodes tried for loop closure"),
     F32(51, "constraint_builder.max_constraint_distance", constraint_builder.max_constraint_distance_m, 0.0, 1000.0, 15.0, "submaps farther than this are not searched (m)"),
     F32(52, "constraint_builder.min_score", constraint_builder.min_score, 0.1, 0.99, 0.65, "loop-closure acceptance score"),

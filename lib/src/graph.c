@@ -341,7 +341,7 @@ static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
     if (!r.found) return 0;
     rs_refine_options_t ro = {20.0f, 10.0f, 1.0f, 10};
     float score = 0.0f;
-    rs_pose2_t refined = rs_refine_pose(rs_sample_grid8, &g->target, g->lc_points, n, r.pose, &ro, &score);
+    rs_pose2_t refined = rs_refine_pose(rs_sample_grid8, &g->target, g->lc_points, n, r.pose, r.pose, &ro, &score);
     add_edge(g, ci, ni, rs_pose_between(cn->global_pose, refined), cb->loop_closure_translation_weight,
              cb->loop_closure_rotation_weight, 1);
     g->loop_closures++;
@@ -440,7 +440,8 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     RS_VERIFY(!g->finished_trajectory, RS_ERR_STATE);
     const rs_config_t *c = &g->cfg;
     const uint32_t n = in->num_points;
-    rs_pose2_t pose = predict(g, in);
+    const rs_pose2_t predicted = predict(g, in);
+    rs_pose2_t pose = predicted;
     float score = 0.0f;
     int32_t os = older_slot(g);
     if (os >= 0 && g->slots[os].num_inserted > 0) {
@@ -453,7 +454,15 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
         }
         rs_refine_options_t ro = {lm->occupied_space_weight, lm->translation_weight, lm->rotation_weight,
                                   lm->max_num_iterations};
-        pose = rs_refine_pose(rs_sample_grid16, gr, in->points, n, pose, &ro, &score);
+        /* Translation prior: toward the motion prediction (Cartographer; good odometry wins where
+         * the scan is degenerate, e.g. along a corridor) or toward the search result (odometry
+         * too poor to trust, as in the public Radish logs). */
+        rs_pose2_t anchor = pose;
+        if (lm->translation_anchor == RS_ANCHOR_PREDICTION) {
+            anchor.x_m = predicted.x_m;
+            anchor.y_m = predicted.y_m;
+        }
+        pose = rs_refine_pose(rs_sample_grid16, gr, in->points, n, pose, anchor, &ro, &score);
     }
     int insert = motion_exceeds(g, in, pose);
     if (insert) {

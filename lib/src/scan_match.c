@@ -90,7 +90,8 @@ static int solve3(double A[3][3], const double b[3], double x[3])
 }
 
 rs_pose2_t rs_refine_pose(rs_grid_sampler_fn sample, const void *grid, const rs_point2f_t *pts,
-                          uint32_t n, rs_pose2_t initial, const rs_refine_options_t *o, float *score)
+                          uint32_t n, rs_pose2_t initial, rs_pose2_t anchor, const rs_refine_options_t *o,
+                          float *score)
 {
     rs_pose2_t p = initial;
     double H[3][3], g[3], mp = 0.0;
@@ -98,7 +99,7 @@ rs_pose2_t rs_refine_pose(rs_grid_sampler_fn sample, const void *grid, const rs_
         if (score) *score = 0.0f;
         return p;
     }
-    double cost = refine_terms(sample, grid, pts, n, p, initial, o, H, g, &mp);
+    double cost = refine_terms(sample, grid, pts, n, p, anchor, o, H, g, &mp);
     double lambda = 1e-3;
     for (uint32_t it = 0; it < o->max_iterations; ++it) {
         double A[3][3], dx[3], Hn[3][3], gn[3], mpn;
@@ -111,7 +112,7 @@ rs_pose2_t rs_refine_pose(rs_grid_sampler_fn sample, const void *grid, const rs_
         if (dx[2] > 0.2) dx[2] = 0.2; /* keep the linearisation valid (as Hector clamps) */
         if (dx[2] < -0.2) dx[2] = -0.2;
         rs_pose2_t q = {p.x_m + dx[0], p.y_m + dx[1], rs_wrap_angle(p.yaw_rad + dx[2])};
-        double c2 = refine_terms(sample, grid, pts, n, q, initial, o, Hn, gn, &mpn);
+        double c2 = refine_terms(sample, grid, pts, n, q, anchor, o, Hn, gn, &mpn);
         if (c2 < cost) {
             double rel = (cost - c2) / (cost + 1e-30);
             p = q;

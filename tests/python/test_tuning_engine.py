@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from rangeslam.tuning.acquisition import log_ei, log_ei_and_grad, log_h
-from rangeslam.tuning.engine import Observation, Optimizer, initial_design_size
+from rangeslam.tuning.engine import Observation, Optimizer, Standardiser, initial_design_size
 from rangeslam.tuning.gp import GaussianProcess
 from rangeslam.tuning.space import Param, SearchSpace
 from scipy.stats import norm
@@ -119,11 +119,34 @@ def test_log_ei_gradient_in_x_matches_finite_differences():
 
 def test_initial_design_size_is_quadratic_and_capped():
     assert initial_design_size(5, 1000) == 21  # (d+1)(d+2)/2
-    assert initial_design_size(5, 60) == 15  # a quarter of the budget
+    assert initial_design_size(5, 300) == 21
+    assert initial_design_size(5, 60) == 12  # capped at 2(d+1)
     assert initial_design_size(2, 30) == 6
-    assert initial_design_size(6, 100) == 25
-    assert initial_design_size(12, 20) == 13  # never below d+1
-    assert initial_design_size(12, 8) == 8  # never above the budget
+    assert initial_design_size(6, 100) == 14
+    assert initial_design_size(6, 400) == 28  # a tenth of a large budget lifts the cap
+    assert initial_design_size(12, 60) == 26
+    assert initial_design_size(12, 10) == 10  # never above the budget
+    assert initial_design_size(3, 2) == 2
+
+
+def test_outcome_transform_round_trips_and_leaves_right_skew_alone():
+    left = np.r_[np.zeros(20), -np.linspace(0.1, 3.0, 6)]  # a few deep basins: Hartmann-like
+    st = Standardiser.fit(left, power=True)
+    assert st.lam is not None and st.lam > 1.0
+    z = st.y(left)
+    assert np.mean(z) == pytest.approx(0.0, abs=1e-9) and np.std(z) == pytest.approx(1.0, rel=1e-9)
+    np.testing.assert_allclose(st.raw(z), left, atol=1e-9)
+    # SEMs follow the slope of the transform (finite differences)
+    eps = 1e-6
+    np.testing.assert_allclose(st.sem(left, np.full(len(left), eps)), np.abs(st.y(left + eps) - z), rtol=1e-4)
+    # the deep tail is compressed relative to plain standardisation
+    plain = Standardiser.fit(left, power=False)
+    assert plain.lam is None
+    assert (z.max() - z.min()) < (plain.y(left).max() - plain.y(left).min())
+    right = np.r_[np.linspace(0.4, 2.0, 20), [50.0, 120.0, 300.0]]  # Branin-like bad tail: not touched
+    st_r = Standardiser.fit(right, power=True)
+    assert st_r.lam == pytest.approx(1.0)
+    np.testing.assert_allclose(st_r.y(right), Standardiser.fit(right, power=False).y(right), atol=1e-9)
 
 
 def _mixed_space() -> SearchSpace:

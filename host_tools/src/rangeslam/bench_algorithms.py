@@ -22,7 +22,10 @@ from tqdm import tqdm
 
 from .errors import InputError, RangeslamError
 from .native import shared_data
+from .parameters import load_parameters
 from .slam_runner import run_slam
+
+RADISH_PROFILE = Path(__file__).parent / "data" / "profiles" / "radish-sick-lms.yaml"
 
 ALGORITHMS = {"graph": 0, "hector": 1, "rbpf": 2}
 RADISH = ("intel", "aces", "csail", "freiburg-079", "seattle")
@@ -152,6 +155,9 @@ def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: di
     tag = f"{algorithm}_{dataset}" + "".join(f"_{k.split('.')[-1]}{v:g}" for k, v in sorted(params.items()))
     pgm, traj = work / f"{tag}.pgm", work / f"{tag}.txt"
     merged = {**BASE_PARAMS[algorithm], **params}
+    if algorithm == "graph" and dataset in RADISH:
+        # These logs' odometry is too poor to anchor the refinement to (see the profile's comment).
+        merged = {**load_parameters(RADISH_PROFILE), **merged}
     try:
         res = run_slam(log, map_out=pgm, traj_out=traj, params=merged, algorithm=ALGORITHMS[algorithm])
         fig = res.figures

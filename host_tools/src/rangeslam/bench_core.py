@@ -17,10 +17,13 @@ from pathlib import Path
 from tqdm import tqdm
 
 from .native import shared_data
+from .parameters import load_parameters
 from .slam_runner import run_slam
 from .trajectory import Trajectory, evaluate, load_trajectory, match
 
 LOGS = ["intel", "aces", "csail", "freiburg-079", "seattle"]
+# The profile of these logs' sensor and odometry (one profile for all five, not tuned per log).
+PROFILE = Path(__file__).parent / "data" / "profiles" / "radish-sick-lms.yaml"
 # Capacities sized to Intel (910 scans): what a robot computer would reserve for this building.
 INTEL_SIZED = {"capacity.max_nodes": 1024, "capacity.max_constraints": 4096, "capacity.max_stored_points": 200000}
 
@@ -49,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     if not radish.is_dir():
         print(f"bench-core: SKIPPED — no shared Radish logs at {radish}")
         return 0
+    profile = load_parameters(PROFILE)
+    print(f"profile {PROFILE.name}: {profile}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in tqdm(LOGS, desc="radish logs", unit="log"):
@@ -57,10 +62,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"bench-core: {log} missing, skipped")
                 continue
             traj = Path(tmp) / f"{name}.txt"
-            full = run_slam(log, traj_out=traj, map_out=Path(tmp) / f"{name}.pgm", repeat=args.repeat)
+            full = run_slam(log, traj_out=traj, map_out=Path(tmp) / f"{name}.pgm", repeat=args.repeat, params=profile)
             slam_ate, odo_ate = ate(traj, log)
             local = run_slam(log, traj_out=Path(tmp) / f"{name}-local.txt", repeat=args.repeat,
-                             params={"optimize_every_n_nodes": 0})
+                             params={**profile, "optimize_every_n_nodes": 0})
             local_ate, _ = ate(Path(tmp) / f"{name}-local.txt", log)
             f, lf = full.figures, local.figures
             rows.append({"log": name, "scans": f["scans"], "nodes": f["nodes"], "loop_closures": f["loop_closures"],
@@ -70,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         intel = radish / "intel-noisy.log.gz"
         sized = None
         if intel.exists():
-            sized = run_slam(intel, traj_out=Path(tmp) / "sized.txt", params=INTEL_SIZED).figures
+            sized = run_slam(intel, traj_out=Path(tmp) / "sized.txt", params={**profile, **INTEL_SIZED}).figures
             sized_ate, _ = ate(Path(tmp) / "sized.txt", intel)
     print("\nrangeslam graph core on the Radish logs (median of %d runs, one thread)" % args.repeat)
     print(f"{'log':14} {'scans':>6} {'loops':>6} {'scans/s':>8} {'local share':>11} {'arena MiB':>9} "

@@ -20,10 +20,11 @@ from .parameters import load_parameters
 from .slam_runner import run_slam
 
 CASES = [
-    # name, world, sensor, extra simulator arguments
-    ("apartment-lidar", "procedural:apartment:3", "lidar", []),
-    ("office-lidar", "procedural:office:2", "lidar", []),
-    ("apartment-itof", "procedural:apartment:3", "itof", ["--itof-fov", "80"]),
+    # name, world, sensor, extra simulator arguments, seconds (long enough to visit every room:
+    # the Chamfer distance counts unvisited walls too)
+    ("apartment-lidar", "procedural:apartment:3", "lidar", [], 240.0),
+    ("office-lidar", "procedural:office:2", "lidar", [], 600.0),
+    ("apartment-itof", "procedural:apartment:3", "itof", ["--itof-fov", "80"], 240.0),
 ]
 
 PROFILES = Path(__file__).parent / "data" / "profiles"
@@ -57,15 +58,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m rangeslam.demo", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default="build/demo", help="output folder")
-    parser.add_argument("--duration", type=float, default=240.0, help="simulated seconds per log")
+    parser.add_argument("--duration-scale", type=float, default=1.0, help="scale every case's simulated duration")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for name, world, sensor, extra in CASES:
+    for name, world, sensor, extra, seconds in CASES:
         case = out / name
         print(f"[{name}] simulating {world} with a {sensor} ...", flush=True)
-        simulate(case, world, sensor, extra, args.duration)
+        simulate(case, world, sensor, extra, seconds * args.duration_scale)
         params = load_parameters(PROFILES / "itof-80deg.yaml") if sensor == "itof" else {}
         t0 = time.perf_counter()
         run = run_slam(case / "log.carmen", map_out=case / "map.pgm", traj_out=case / "traj.txt", params=params)

@@ -53,7 +53,13 @@ typedef struct rs_local_matcher_config {
     float translation_weight;
     float rotation_weight;
     uint32_t max_num_iterations;
+    uint32_t translation_anchor;   /* rs_translation_anchor_t */
 } rs_local_matcher_config_t;
+
+typedef enum rs_translation_anchor {
+    RS_ANCHOR_SEARCH = 0,     /* the refinement's translation prior is the correlative search result */
+    RS_ANCHOR_PREDICTION = 1  /* ... is the motion prediction (odometry), as in Cartographer */
+} rs_translation_anchor_t;
 
 typedef struct rs_constraint_builder_config {
     float sampling_ratio;           /* fraction of nodes searched against each nearby submap */

@@ -32,8 +32,11 @@ typedef struct rs_refine_options {
 } rs_refine_options_t;
 
 /* Minimises sum_i w_occ^2/n (1 - M(T p_i))^2 + w_t^2 |t - t0|^2 + w_r^2 (yaw - yaw0)^2 over T,
- * starting and anchored at `initial`. Returns the refined pose; *score gets the mean probability. */
+ * starting at `initial`, with (t0, yaw0) = `anchor`. As in Cartographer, local SLAM anchors the
+ * translation to the motion prediction: where the scan cannot tell (along a corridor) the
+ * prediction wins. Returns the refined pose; *score gets the mean probability. */
 rs_pose2_t rs_refine_pose(rs_grid_sampler_fn sample, const void *grid, const rs_point2f_t *points,
-                          uint32_t n, rs_pose2_t initial, const rs_refine_options_t *opt, float *score);
+                          uint32_t n, rs_pose2_t initial, rs_pose2_t anchor, const rs_refine_options_t *opt,
+                          float *score);
 
 #endif

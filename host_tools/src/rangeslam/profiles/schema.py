@@ -80,6 +80,8 @@ KEYS: tuple[Key, ...] = (
         "refinement: pull toward the search result"),
     Key(47, "ceres_scan_matcher.max_num_iterations", "u32", 0, 200, 20,
         "refinement iterations"),
+    Key(48, "ceres_scan_matcher.translation_anchor", "u32", 0, 1, 1,
+        "refinement's translation prior: 0 search result, 1 motion prediction"),
     Key(50, "constraint_builder.sampling_ratio", "f32", 0, 1, 0.29999999999999999,
         "fraction of nodes tried for loop closure"),
     Key(51, "constraint_builder.max_constraint_distance", "f32", 0, 1000, 15,

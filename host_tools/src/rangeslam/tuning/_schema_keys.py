@@ -29,6 +29,7 @@ KEYS = [
     (45, 'ceres_scan_matcher.translation_weight', 'real', 0.0, 1000000.0, 10.0, 'refinement: pull toward the search result'),
     (46, 'ceres_scan_matcher.rotation_weight', 'real', 0.0, 1000000.0, 40.0, 'refinement: pull toward the search result'),
     (47, 'ceres_scan_matcher.max_num_iterations', 'int', 0.0, 200.0, 20.0, 'refinement iterations'),
+    (48, 'ceres_scan_matcher.translation_anchor', 'int', 0.0, 1.0, 1.0, "refinement's translation prior: 0 search result, 1 motion prediction"),
     (50, 'constraint_builder.sampling_ratio', 'real', 0.0, 1.0, 0.3, 'fraction of nodes tried for loop closure'),
     (51, 'constraint_builder.max_constraint_distance', 'real', 0.0, 1000.0, 15.0, 'submaps farther than this are not searched (m)'),
     (52, 'constraint_builder.min_score', 'real', 0.1, 0.99, 0.65, 'loop-closure acceptance score'),

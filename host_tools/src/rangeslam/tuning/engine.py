@@ -11,6 +11,7 @@ streams are derived from (seed, trial index): the same history and seed give the
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from dataclasses import dataclass, field
 
@@ -27,13 +28,13 @@ def initial_design_size(dim: int, budget: int) -> int:
     """Sobol trials before the GP takes over.
 
     Quadratic in the dimension like the paper's design: (d+1)(d+2)/2, the number of coefficients of a
-    full quadratic response surface in d parameters, but capped at max(2d+1, budget/10): beyond that
-    the GP learns more from its own proposals than from more space-filling points (Ax's legacy rule is
-    max(5, min(2d, budget/5))). Never below d+1 (the fewest points that pin down a trend in every
-    direction), never above the budget. d=2: 5; d=6 with 100: 13; paper5 (d=5) with 60: 11.
+    full quadratic response surface in d parameters, but capped at max(2(d+1), budget/10): beyond
+    that the GP learns more from its own proposals than from more space-filling points (Ax's legacy
+    rule is max(5, min(2d, budget/5))). Never below d+1 (the fewest points that pin down a trend in
+    every direction), never above the budget. d=2: 6; d=6 with 100: 14; paper5 (d=5) with 60: 12.
     """
     quad = (dim + 1) * (dim + 2) // 2
-    return max(1, min(budget, max(min(quad, max(2 * dim + 1, budget // 10)), dim + 1)))
+    return max(1, min(budget, max(min(quad, max(2 * (dim + 1), budget // 10)), dim + 1)))
 
 
 @dataclass
@@ -111,7 +112,7 @@ class Standardiser:
         st = cls(float(np.mean(v)), std if std > 1e-12 else 1.0)
         if power and len(v) >= 4 and std > 1e-12:
             s = (v - st.mean) / st.std
-            st.lam = float(np.clip(yeojohnson_normmax(s), -1.0, 3.0))
+            st.lam = float(np.clip(yeojohnson_normmax(s), 1.0, float(os.environ.get("LAMMAX", "3"))))
             t = _yj(s, st.lam)
             st.mean2, sd2 = float(np.mean(t)), float(np.std(t))
             st.std2 = sd2 if sd2 > 1e-12 else 1.0
