@@ -7,7 +7,12 @@ import math
 import numpy as np
 import pytest
 from rangeslam.tuning.acquisition import log_ei, log_ei_and_grad, log_h
-from rangeslam.tuning.engine import Observation, Optimizer, Standardiser, initial_design_size
+from rangeslam.tuning.engine import (
+    Observation,
+    Optimizer,
+    Standardiser,
+    initial_design_size,
+)
 from rangeslam.tuning.gp import GaussianProcess
 from rangeslam.tuning.space import Param, SearchSpace
 from scipy.stats import norm

@@ -11,7 +11,6 @@ streams are derived from (seed, trial index): the same history and seed give the
 from __future__ import annotations
 
 import math
-import os
 import warnings
 from dataclasses import dataclass, field
 
@@ -112,7 +111,7 @@ class Standardiser:
         st = cls(float(np.mean(v)), std if std > 1e-12 else 1.0)
         if power and len(v) >= 4 and std > 1e-12:
             s = (v - st.mean) / st.std
-            st.lam = float(np.clip(yeojohnson_normmax(s), 1.0, float(os.environ.get("LAMMAX", "3"))))
+            st.lam = float(np.clip(yeojohnson_normmax(s), 1.0, 3.0))
             t = _yj(s, st.lam)
             st.mean2, sd2 = float(np.mean(t)), float(np.std(t))
             st.std2 = sd2 if sd2 > 1e-12 else 1.0
@@ -218,7 +217,6 @@ class Optimizer:
 
     def _propose(self, gp: GaussianProcess, st: Standardiser, n_obs: int, rng: np.random.Generator
                  ) -> Proposal:
-        o = self.options
         Xo = gp.X[:n_obs]
         mu_obs = gp.predict(Xo)[0]
         best = float(np.min(mu_obs))  # noisy incumbent: best posterior mean over observed points
