@@ -17,20 +17,11 @@ static inline float g8_at(const rs_grid8_t *g, int32_t x, int32_t y)
 float rs_sample_grid8(const void *grid, double x_m, double y_m, float *dpdx, float *dpdy)
 {
     const rs_grid8_t *g = (const rs_grid8_t *)grid;
-    double gx = (x_m - g->origin_x_m) / g->resolution_m - 0.5;
-    double gy = (y_m - g->origin_y_m) / g->resolution_m - 0.5;
-    double fx = floor(gx), fy = floor(gy);
-    int32_t ix = (int32_t)fx, iy = (int32_t)fy;
-    float tx = (float)(gx - fx), ty = (float)(gy - fy);
-    float p00 = g8_at(g, ix, iy), p10 = g8_at(g, ix + 1, iy);
-    float p01 = g8_at(g, ix, iy + 1), p11 = g8_at(g, ix + 1, iy + 1);
-    float a = p00 + tx * (p10 - p00), b = p01 + tx * (p11 - p01);
-    if (dpdx != NULL) {
-        float inv = 1.0f / g->resolution_m;
-        *dpdx = ((1.0f - ty) * (p10 - p00) + ty * (p11 - p01)) * inv;
-        *dpdy = (b - a) * inv;
-    }
-    return a + ty * (b - a);
+    int32_t ix, iy;
+    float tx, ty;
+    rs_cell_centre_split(x_m, y_m, g->origin_x_m, g->origin_y_m, g->resolution_m, &ix, &iy, &tx, &ty);
+    return rs_bilinear(g8_at(g, ix, iy), g8_at(g, ix + 1, iy), g8_at(g, ix, iy + 1), g8_at(g, ix + 1, iy + 1), tx,
+                       ty, g->resolution_m, dpdx, dpdy);
 }
 
 static size_t level_dim(uint32_t d, uint32_t k) { return ((size_t)d + (1u << k) - 1u) >> k; }

@@ -146,19 +146,9 @@ uint32_t rs_grid_insert(rs_grid_t *g, const rs_prob_tables_t *t, double sx_m, do
 
 float rs_grid_interpolate(const rs_grid_t *g, double x_m, double y_m, float *dpdx, float *dpdy)
 {
-    /* Sample at cell centres: shift by half a cell. */
-    double gx = (x_m - g->origin_x_m) / g->resolution_m - 0.5;
-    double gy = (y_m - g->origin_y_m) / g->resolution_m - 0.5;
-    double fx = floor(gx), fy = floor(gy);
-    int32_t ix = (int32_t)fx, iy = (int32_t)fy;
-    float tx = (float)(gx - fx), ty = (float)(gy - fy);
-    float p00 = rs_grid_prob_at(g, ix, iy), p10 = rs_grid_prob_at(g, ix + 1, iy);
-    float p01 = rs_grid_prob_at(g, ix, iy + 1), p11 = rs_grid_prob_at(g, ix + 1, iy + 1);
-    float a = p00 + tx * (p10 - p00), b = p01 + tx * (p11 - p01);
-    if (dpdx != NULL) {
-        float inv = 1.0f / g->resolution_m;
-        *dpdx = ((1.0f - ty) * (p10 - p00) + ty * (p11 - p01)) * inv;
-        *dpdy = (b - a) * inv;
-    }
-    return a + ty * (b - a);
+    int32_t ix, iy;
+    float tx, ty;
+    rs_cell_centre_split(x_m, y_m, g->origin_x_m, g->origin_y_m, g->resolution_m, &ix, &iy, &tx, &ty);
+    return rs_bilinear(rs_grid_prob_at(g, ix, iy), rs_grid_prob_at(g, ix + 1, iy), rs_grid_prob_at(g, ix, iy + 1),
+                       rs_grid_prob_at(g, ix + 1, iy + 1), tx, ty, g->resolution_m, dpdx, dpdy);
 }

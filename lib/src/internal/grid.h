@@ -82,6 +82,32 @@ uint32_t rs_grid_insert(rs_grid_t *g, const rs_prob_tables_t *t, double sx_m, do
                         const rs_point2f_t *world_points, uint32_t n, uint32_t *touched,
                         uint32_t touched_capacity, uint32_t *skipped);
 
+/* Where world (x, y) falls between cell centres: the lower-left cell and the fractions. */
+static inline void rs_cell_centre_split(double x_m, double y_m, double origin_x_m, double origin_y_m,
+                                        float resolution_m, int32_t *ix, int32_t *iy, float *tx, float *ty)
+{
+    double gx = (x_m - origin_x_m) / resolution_m - 0.5;
+    double gy = (y_m - origin_y_m) / resolution_m - 0.5;
+    double fx = floor(gx), fy = floor(gy);
+    *ix = (int32_t)fx;
+    *iy = (int32_t)fy;
+    *tx = (float)(gx - fx);
+    *ty = (float)(gy - fy);
+}
+
+/* Bilinear value of four cell-centre samples and, when dpdx is not NULL, its gradient per metre. */
+static inline float rs_bilinear(float p00, float p10, float p01, float p11, float tx, float ty,
+                                float resolution_m, float *dpdx, float *dpdy)
+{
+    float a = p00 + tx * (p10 - p00), b = p01 + tx * (p11 - p01);
+    if (dpdx != NULL) {
+        float inv = 1.0f / resolution_m;
+        *dpdx = ((1.0f - ty) * (p10 - p00) + ty * (p11 - p01)) * inv;
+        *dpdy = (b - a) * inv;
+    }
+    return a + ty * (b - a);
+}
+
 /* Bilinear probability at world (x, y) and its gradient; unknown and outside cells count as
  * RS_PROB_MIN. */
 float rs_grid_interpolate(const rs_grid_t *g, double x_m, double y_m, float *dpdx, float *dpdy);
