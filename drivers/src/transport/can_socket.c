@@ -70,16 +70,9 @@ static rs_status_t can_open(rs_transport_t *t, const rs_url_t *url)
 static rs_status_t can_read(rs_transport_t *t, uint8_t *buf, size_t cap, int32_t timeout_ms, uint64_t *stamp_us)
 {
     can_ctx_t *c = t->ctx;
-    struct pollfd pfd = {.fd = c->fd, .events = POLLIN};
-    int r;
-    do {
-        r = poll(&pfd, 1, timeout_ms);
-    } while (r < 0 && errno == EINTR);
-    if (r < 0) {
-        return RS_ERR_IO;
-    }
-    if (r == 0) {
-        return RS_ERR_TIMEOUT;
+    rs_status_t ready = rs_host_wait_readable(c->fd, timeout_ms, NULL);
+    if (ready != RS_OK) {
+        return ready;
     }
     if (c->isotp) {
         uint8_t pdu[RS_ISOTP_SNIFF_MAX_PDU];

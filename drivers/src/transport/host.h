@@ -2,6 +2,8 @@
 #ifndef RSDRV_TRANSPORT_HOST_H
 #define RSDRV_TRANSPORT_HOST_H
 
+#include <errno.h>
+#include <poll.h>
 #include <time.h>
 
 #include "rsdrv/rs_transport.h"
@@ -11,6 +13,21 @@ static inline uint64_t rs_host_now_us(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+/* Waits until fd is readable, retrying on EINTR. Returns RS_OK, RS_ERR_TIMEOUT or RS_ERR_IO;
+ * FILLS *revents (when not NULL) with what poll reported. */
+static inline rs_status_t rs_host_wait_readable(int fd, int32_t timeout_ms, short *revents)
+{
+    struct pollfd pfd = {.fd = fd, .events = POLLIN};
+    int r;
+    do {
+        r = poll(&pfd, 1, timeout_ms);
+    } while (r < 0 && errno == EINTR);
+    if (revents != NULL) {
+        *revents = pfd.revents;
+    }
+    return r < 0 ? RS_ERR_IO : (r == 0 ? RS_ERR_TIMEOUT : RS_OK);
 }
 
 /* Backend tables, each defined in the one file that includes its OS header. */

@@ -75,16 +75,10 @@ static rs_status_t serial_read(rs_transport_t *t, uint8_t *buf, size_t cap, int3
                                uint64_t *stamp_us)
 {
     serial_ctx_t *c = t->ctx;
-    struct pollfd pfd = {.fd = c->fd, .events = POLLIN};
-    int r;
-    do {
-        r = poll(&pfd, 1, timeout_ms);
-    } while (r < 0 && errno == EINTR);
-    if (r < 0) {
-        return RS_ERR_IO;
-    }
-    if (r == 0) {
-        return RS_ERR_TIMEOUT;
+    short revents = 0;
+    rs_status_t ready = rs_host_wait_readable(c->fd, timeout_ms, &revents);
+    if (ready != RS_OK) {
+        return ready;
     }
     ssize_t n = read(c->fd, buf, cap);
     *stamp_us = rs_host_now_us();
@@ -92,7 +86,7 @@ static rs_status_t serial_read(rs_transport_t *t, uint8_t *buf, size_t cap, int3
         /* A pty whose other side closed reports EIO: the stream ended. */
         return errno == EIO ? 0 : (errno == EAGAIN ? RS_ERR_TIMEOUT : RS_ERR_IO);
     }
-    if (n == 0 && (pfd.revents & POLLHUP)) {
+    if (n == 0 && (revents & POLLHUP)) {
         return 0;
     }
     return n == 0 ? RS_ERR_TIMEOUT : (rs_status_t)n;
