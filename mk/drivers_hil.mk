@@ -30,6 +30,22 @@ hil-can: hil-kernel $(BUILD)/bin/rs_decode ## SocketCAN HIL: real kernel vcan + 
 
 TEST_TARGETS += hil-can
 
+# The profile push over CAN: rangeslamd in the VM serves its link on can0 (kernel slcan on the
+# VM's second serial port, a host pty), push-profile on the host talks python-can slcan to it.
+HIL_SLCAN_ATTACH := $(HIL_DIR)/slcan_attach
+
+$(HIL_SLCAN_ATTACH): tests/hil/slcan_attach.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_HOST) $< -o $@
+
+.PHONY: hil-can-profile
+hil-can-profile: $(BUILD)/bin/rangeslamd $(HIL_SLCAN_ATTACH) ## profile push over CAN: push-profile (python-can slcan) -> rangeslamd on kernel SocketCAN + ISO-TP in a TCG VM (skips, saying why, where it cannot run)
+	@tests/hil/can_vm.sh build-profile $(HIL_DIR) $(abspath $(BUILD)/bin/rangeslamd) $(abspath $(HIL_SLCAN_ATTACH)); \
+		rc=$$?; if [ $$rc = 77 ]; then exit 0; fi; [ $$rc = 0 ] || exit $$rc; \
+		$(PY) tests/hil/can_profile_push.py $(HIL_DIR); rc=$$?; if [ $$rc = 77 ]; then exit 0; fi; exit $$rc
+
+TEST_TARGETS += hil-can-profile
+
 # ---- fuzzing (libFuzzer, clang-14) ----
 FUZZ_CC ?= clang-14
 FUZZ_SECONDS ?= 60

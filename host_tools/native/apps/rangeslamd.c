@@ -28,14 +28,18 @@ static const char k_usage[] =
     "  --sensor URL       sim://apartment?hz=10&laps=2&pace=1 (simulated " RS_BOARD_SENSOR_PROTOCOL " stream),\n"
     "                     or a transport URL (serial://, replay://...) carrying the board's sensor protocol\n"
     "                     (default " RS_BOARD_SENSOR_URL ")\n"
-    "  --control URL      pty://, stdio://, serial://..., can://...; ?framing=can for CAN frames as text\n"
-    "                     lines on a pty (default " RS_BOARD_CONTROL_URL ")\n"
+    "  --control URL      pty://, stdio://, serial://..., can://can0?isotp_rx=0x7E0&isotp_tx=0x7E8 (kernel\n"
+    "                     ISO-TP on SocketCAN); ?framing=can for CAN frames as text lines on a pty\n"
+    "                     (default " RS_BOARD_CONTROL_URL ")\n"
     "  --state-dir DIR    where the A/B profile slots file lives (default .)\n"
     "  --no-store         keep profiles in RAM only\n"
     "  --map-out PREFIX   write PREFIX.gen<N>.pgm/.yaml when a core instance ends (profile switch, exit)\n"
     "  --wait-profile-at N  after N scans, stop the sensor and serve the control port until a profile\n"
     "                     is committed (or --wait-timeout-ms passes), then go on\n"
     "  --wait-timeout-ms MS (default 30000)\n"
+    "  --grace-ms MS      keep serving the control port this long after a commit before the sensor\n"
+    "                     goes on, so the host can read INFO / GET back (default 300)\n"
+    "  --max-scans N      stop after N scans (default: when the sensor ends)\n"
     "  --status-every N   a \"scan\" report every N scans (default 50)\n"
     "example:\n"
     "  rangeslamd --sensor 'sim://apartment?hz=10&laps=1&pace=0' --control pty:// --map-out out/map\n"
@@ -49,6 +53,8 @@ typedef struct daemon_opts {
     int no_store;
     long wait_at;
     long wait_timeout_ms;
+    long grace_ms;
+    long max_scans;
     long status_every;
 } daemon_opts_t;
 
@@ -130,10 +136,10 @@ static void write_map(const rs_device_t *dev, const char *prefix)
     }
     printf("{\"event\":\"map\",\"generation\":%u,\"active_seq\":%u,\"path\":\"%s\",\"width\":%u,\"height\":%u,"
            "\"known_cells\":%u,\"occupied_cells\":%u,\"nodes\":%u,\"beams_in\":%llu,\"beams_out_of_range\":%llu,"
-           "\"max_range\":%.3f}\n",
+           "\"max_range\":%.3f,\"resolution\":%.4f}\n",
            st.generation, st.active_seq, path, r.width, r.height, known, occupied, st.nodes,
            (unsigned long long)st.slam.beams_in, (unsigned long long)st.slam.beams_out_of_range,
-           (double)dev->active.filter.max_range_m);
+           (double)dev->active.filter.max_range_m, (double)res);
     fflush(stdout);
 }
 
@@ -172,10 +178,18 @@ static void serve(runtime_t *rt, int32_t timeout_ms)
     }
 }
 
+static int scans_done(const runtime_t *rt)
+{
+    return rt->opt.max_scans >= 0 && rt->scans >= (uint64_t)rt->opt.max_scans;
+}
+
 /* One parsed scan: switch profile if pending (map of the old instance first), then the core. */
 static void on_scan(runtime_t *rt, const rs_scan_t *scan)
 {
     rs_device_t *dev = rt->dev;
+    if (scans_done(rt)) {
+        return;
+    }
     if (dev->pending) {
         write_map(dev, rt->opt.map_out);
     }
@@ -251,7 +265,7 @@ static void maybe_wait_for_profile(runtime_t *rt)
         serve(rt, 20);
     }
     /* a short grace so the host can read INFO / GET after its COMMIT_R */
-    uint64_t grace = rs_ctl_now_us() + 300000u;
+    uint64_t grace = rs_ctl_now_us() + (rt->opt.grace_ms > 0 ? (uint64_t)rt->opt.grace_ms * 1000u : 0u);
     while (!g_stop && rs_ctl_now_us() < grace) {
         serve(rt, 20);
     }
@@ -275,7 +289,7 @@ static int run_sim(runtime_t *rt, const rs_url_t *u)
     uint64_t t0 = rs_ctl_now_us();
     rs_scan_t scan;
     rs_pose2_t truth;
-    while (!g_stop && rs_sim_next(&sim, &scan, &truth)) {
+    while (!g_stop && !scans_done(rt) && rs_sim_next(&sim, &scan, &truth)) {
         rt->truth_prev = rt->truth_cur; /* the parser completes a turn one turn late */
         rt->truth_cur = truth;
         emit_ctx_t e = {rt, scan.stamp_us};
@@ -302,7 +316,7 @@ static int run_transport(runtime_t *rt, const char *url)
         return die(url, st);
     }
     uint8_t buf[4096];
-    while (!g_stop) {
+    while (!g_stop && !scans_done(rt)) {
         uint64_t stamp = 0;
         rs_status_t n = rs_transport_read(&t, buf, sizeof buf, 5, &stamp);
         if (n == 0) {
@@ -323,7 +337,7 @@ static int run_transport(runtime_t *rt, const char *url)
 
 int main(int argc, char **argv)
 {
-    daemon_opts_t o = {RS_BOARD_SENSOR_URL, RS_BOARD_CONTROL_URL, ".", NULL, 0, -1, 30000, 50};
+    daemon_opts_t o = {RS_BOARD_SENSOR_URL, RS_BOARD_CONTROL_URL, ".", NULL, 0, -1, 30000, 300, -1, 50};
     for (int i = 1; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -345,6 +359,8 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--map-out") == 0) o.map_out = v;
         else if (strcmp(a, "--wait-profile-at") == 0) o.wait_at = strtol(v, NULL, 10);
         else if (strcmp(a, "--wait-timeout-ms") == 0) o.wait_timeout_ms = strtol(v, NULL, 10);
+        else if (strcmp(a, "--grace-ms") == 0) o.grace_ms = strtol(v, NULL, 10);
+        else if (strcmp(a, "--max-scans") == 0) o.max_scans = strtol(v, NULL, 10);
         else if (strcmp(a, "--status-every") == 0) o.status_every = strtol(v, NULL, 10);
         else {
             fprintf(stderr, "rangeslamd: unknown option %s\n%s", a, k_usage);

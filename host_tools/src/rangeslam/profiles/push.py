@@ -12,12 +12,15 @@ from . import format as pformat
 from .link import LinkClient, NackError, push
 from .transports import open_link
 
-LINK_HELP = ("link URL: serial:///dev/ttyUSB0?baud=115200, can://can0 (python-can; ?interface=virtual), "
-             "usb://VID:PID, loop://")
+LINK_HELP = ("link URL: serial:///dev/ttyUSB0?baud=115200; can://can0 (SocketCAN, ISO-TP ids "
+             "?txid=0x7E0&rxid=0x7E8; ?interface=virtual for python-can's in-process bus); "
+             "can:///dev/ttyACM0?interface=slcan&bitrate=500000 (a USB-CAN adapter speaking slcan); "
+             "usb://VID:PID; loop://")
 
 PUSH_EPILOG = """examples:
   push-profile --link serial:///dev/ttyUSB0?baud=115200 tuned.yaml
   push-profile --link can://can0 --verify tuned.yaml
+  push-profile --link 'can:///dev/ttyACM0?interface=slcan&bitrate=500000' --timeout 1 tuned.yaml
   push-profile --link usb://1209:0001 --seq 12 tuned.yaml
 The sequence number is the device's running one + 1 unless --seq or the file's `sequence` sets it.
 Every refusal names its reason (WRONG_SENSOR, BAD_VALUE with the parameter, STALE, NO_MEMORY, ...).
@@ -26,6 +29,7 @@ Every refusal names its reason (WRONG_SENSOR, BAD_VALUE with the parameter, STAL
 GET_EPILOG = """examples:
   get-profile --link serial:///dev/ttyUSB0?baud=115200            YAML on stdout
   get-profile --link can://can0 --out running.yaml --info
+  get-profile --link 'can:///dev/ttyACM0?interface=slcan&bitrate=500000' --timeout 1
 """
 
 

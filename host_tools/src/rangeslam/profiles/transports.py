@@ -4,6 +4,9 @@
   loop://                             pyserial's loopback (tests of the framing only)
   can://vcan0[?interface=socketcan&txid=0x7E0&rxid=0x7E8]   python-can + ISO-TP; interface=virtual
                                       for python-can's in-process bus
+  can:///dev/ttyACM0?interface=slcan[&bitrate=500000&baud=115200&settle=2]   a USB-CAN adapter
+                                      speaking slcan (CANable, ...); settle = seconds to wait after
+                                      opening the port (python-can's default 2, for adapters that reset)
   usb://VID:PID[?ep_out=0x01&ep_in=0x81]   pyusb bulk endpoints, COBS frames as on serial
 """
 
@@ -98,12 +101,26 @@ def open_link(url: str) -> Channel:
     if scheme == "can":
         import can
 
-        channel = parts.netloc or parts.path.lstrip("/")
-        if not channel:
-            raise InputError(f"{url}: CAN URL needs a channel, e.g. can://can0")
         interface = q.get("interface", ["socketcan"])[0]
+        # can://can0 names an interface; can:///dev/ttyACM0 a serial device (slcan adapters)
+        channel = parts.netloc + parts.path if parts.netloc else parts.path
+        if interface != "slcan":
+            channel = channel.lstrip("/")
+        if not channel:
+            raise InputError(f"{url}: CAN URL needs a channel, e.g. can://can0 or "
+                             f"can:///dev/ttyACM0?interface=slcan")
+        kwargs: dict[str, object] = {}
+        if "bitrate" in q:
+            kwargs["bitrate"] = _int(q, "bitrate", 500000)
+        if interface == "slcan":
+            kwargs["tty_baudrate"] = _int(q, "baud", 115200)
+            if "settle" in q:
+                try:
+                    kwargs["sleep_after_open"] = float(q["settle"][0])
+                except ValueError:
+                    raise InputError(f"link URL parameter settle={q['settle'][0]!r} is not a number") from None
         try:
-            bus = can.Bus(interface=interface, channel=channel)
+            bus = can.Bus(interface=interface, channel=channel, **kwargs)
         except (can.CanError, OSError, ValueError) as exc:
             raise LinkError(f"cannot open {url}: {exc}") from None
         return CanChannel(bus, _int(q, "txid", 0x7E0), _int(q, "rxid", 0x7E8))
