@@ -1,6 +1,7 @@
 #include "internal/fast_match.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "internal/math2d.h"
@@ -35,6 +36,34 @@ size_t rs_grid8_pyramid_bytes(uint32_t w, uint32_t h, uint32_t levels)
     return total;
 }
 
+static inline uint8_t max_u8(uint8_t a, uint8_t b) { return a > b ? a : b; }
+
+/* out[x] = max of prev rows r0 (and r1 when present) over columns 2x, 2x+1 (when present). */
+static void pool_row(const uint8_t *r0, const uint8_t *r1, size_t pw, uint8_t *out, size_t w)
+{
+    size_t full = pw / 2; /* output columns with both source columns */
+    if (r1 != NULL) {
+        for (size_t x = 0; x < full; ++x) out[x] = max_u8(max_u8(r0[2 * x], r0[2 * x + 1]), max_u8(r1[2 * x], r1[2 * x + 1]));
+        if (full < w) out[full] = max_u8(r0[2 * full], r1[2 * full]);
+    } else {
+        for (size_t x = 0; x < full; ++x) out[x] = max_u8(r0[2 * x], r0[2 * x + 1]);
+        if (full < w) out[full] = r0[2 * full];
+    }
+}
+
+/* out[x] = max of lv rows y, y+1 (when present) over columns x, x+1 (when present). */
+static void bound_row(const uint8_t *r0, const uint8_t *r1, size_t w, uint8_t *out)
+{
+    if (w == 0) return;
+    if (r1 != NULL) {
+        for (size_t x = 0; x + 1 < w; ++x) out[x] = max_u8(max_u8(r0[x], r0[x + 1]), max_u8(r1[x], r1[x + 1]));
+        out[w - 1] = max_u8(r0[w - 1], r1[w - 1]);
+    } else {
+        for (size_t x = 0; x + 1 < w; ++x) out[x] = max_u8(r0[x], r0[x + 1]);
+        out[w - 1] = r0[w - 1];
+    }
+}
+
 void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem)
 {
     RS_ASSERT(levels <= RS_GRID8_MAX_LEVELS);
@@ -46,14 +75,9 @@ void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem)
         const uint8_t *prev = g->level[k - 1];
         uint8_t *out = mem;
         for (size_t y = 0; y < h; ++y) {
-            for (size_t x = 0; x < w; ++x) {
-                uint8_t m = 0;
-                for (size_t q = 0; q < 4; ++q) {
-                    size_t px = 2 * x + (q & 1), py = 2 * y + (q >> 1);
-                    if (px < pw && py < ph && prev[py * pw + px] > m) m = prev[py * pw + px];
-                }
-                out[y * w + x] = m;
-            }
+            const uint8_t *r0 = prev + 2 * y * pw;
+            const uint8_t *r1 = 2 * y + 1 < ph ? r0 + pw : NULL;
+            pool_row(r0, r1, pw, out + y * w, w);
         }
         g->level[k] = out;
         mem += (w * h + 15u) & ~(size_t)15u;
@@ -63,28 +87,11 @@ void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem)
         size_t w = level_dim(g->width, k), h = level_dim(g->height, k);
         const uint8_t *lv = g->level[k];
         uint8_t *out = mem;
-        for (size_t y = 0; y < h; ++y) {
-            for (size_t x = 0; x < w; ++x) {
-                uint8_t m = lv[y * w + x];
-                if (x + 1 < w && lv[y * w + x + 1] > m) m = lv[y * w + x + 1];
-                if (y + 1 < h) {
-                    if (lv[(y + 1) * w + x] > m) m = lv[(y + 1) * w + x];
-                    if (x + 1 < w && lv[(y + 1) * w + x + 1] > m) m = lv[(y + 1) * w + x + 1];
-                }
-                out[y * w + x] = m;
-            }
-        }
+        for (size_t y = 0; y < h; ++y) bound_row(lv + y * w, y + 1 < h ? lv + (y + 1) * w : NULL, w, out + y * w);
         g->bound[k] = out;
         mem += (w * h + 15u) & ~(size_t)15u;
     }
 }
-
-typedef struct rs_bnb_candidate {
-    int32_t dx;
-    int32_t dy;
-    int32_t level;
-    float score;
-} rs_bnb_candidate_t;
 
 rs_status_t rs_bnb_scratch_init(rs_bnb_scratch_t *s, uint32_t max_points, uint32_t levels,
                                 float linear_window_m, float resolution_m, rs_arena_t *arena)
@@ -109,11 +116,19 @@ static inline uint8_t block_at(const rs_grid8_t *g, uint32_t k, int32_t bx, int3
 
 /* Upper bound (exact at level 0) of the mean probability over offsets [dx, dx+2^k) x [dy, dy+2^k):
  * a point's box of cells spans at most two level-k blocks per axis, which bound[k] covers. */
-static float score_level(const rs_grid8_t *g, const int32_t *cells, uint32_t n, int32_t k, int32_t dx, int32_t dy)
+static float score_level(const rs_grid8_t *g, const int32_t *cells, const int32_t *bbox, uint32_t n, int32_t k,
+                         int32_t dx, int32_t dy)
 {
     uint32_t sum = 0;
     const int32_t w = (int32_t)level_dim(g->width, (uint32_t)k), h = (int32_t)level_dim(g->height, (uint32_t)k);
     const uint8_t *table = k == 0 ? g->level[0] : g->bound[k];
+    if (bbox[0] + dx >= 0 && bbox[1] + dy >= 0 && ((bbox[2] + dx) >> k) < w && ((bbox[3] + dy) >> k) < h) {
+        /* Every point lands inside: no per-point checks. */
+        for (uint32_t i = 0; i < n; ++i) {
+            sum += table[(size_t)((cells[2 * i + 1] + dy) >> k) * (size_t)w + (size_t)((cells[2 * i] + dx) >> k)];
+        }
+        return (float)sum / (255.0f * (float)n);
+    }
     for (uint32_t i = 0; i < n; ++i) {
         /* Blocks at -1 still reach into the grid through their right/upper neighbour. */
         int32_t x = cells[2 * i] + dx, y = cells[2 * i + 1] + dy;
@@ -175,11 +190,19 @@ rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, ui
             scr->cells[2 * i] = (int32_t)floor((wx - g->origin_x_m) * inv);
             scr->cells[2 * i + 1] = (int32_t)floor((wy - g->origin_y_m) * inv);
         }
+        int32_t bbox[4] = {INT32_MAX, INT32_MAX, INT32_MIN, INT32_MIN}; /* min x, min y, max x, max y */
+        for (uint32_t i = 0; i < n; ++i) {
+            const int32_t x = scr->cells[2 * i], y = scr->cells[2 * i + 1];
+            if (x < bbox[0]) bbox[0] = x;
+            if (y < bbox[1]) bbox[1] = y;
+            if (x > bbox[2]) bbox[2] = x;
+            if (y > bbox[3]) bbox[3] = y;
+        }
         /* Roots: boxes of top_w cells covering [-lin, lin]^2, sorted by bound (best last). */
         uint32_t nc = 0;
         for (int32_t dy = -lin; dy <= lin; dy += top_w) {
             for (int32_t dx = -lin; dx <= lin; dx += top_w) {
-                float sc = score_level(g, scr->cells, n, top, dx, dy);
+                float sc = score_level(g, scr->cells, bbox, n, top, dx, dy);
                 if (sc <= best) continue;
                 rs_bnb_candidate_t cd = {dx, dy, top, sc};
                 uint32_t j = nc++;
@@ -206,7 +229,7 @@ rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, ui
             for (int32_t q = 0; q < 4; ++q) {
                 int32_t dx = cd.dx + (q & 1) * half, dy = cd.dy + (q >> 1) * half;
                 if (dx > lin || dy > lin) continue;
-                float sc = score_level(g, scr->cells, n, lvl, dx, dy);
+                float sc = score_level(g, scr->cells, bbox, n, lvl, dx, dy);
                 if (sc <= best) continue;
                 rs_bnb_candidate_t kd = {dx, dy, lvl, sc};
                 uint32_t j = nk++;

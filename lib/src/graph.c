@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "internal/fast_match.h"
+#include "internal/field_match.h"
 #include "internal/frontend.h"
 #include "internal/grid.h"
 #include "internal/math2d.h"
@@ -36,6 +37,7 @@ typedef struct node {
     uint32_t has_odom;
     uint32_t first_point;
     uint32_t num_points;
+    uint32_t searched; /* tried for loop closure on the way */
 } node_t;
 
 struct rs_graph {
@@ -70,6 +72,14 @@ struct rs_graph {
     rs_range_filter_t voxel;
     rs_bnb_scratch_t bnb;
 
+    /* Local search against a likelihood field of the last recent_scans nodes (when > 0). */
+    rs_grid8_t field;
+    uint8_t *field_stack;
+    uint32_t field_levels;
+    uint8_t *kernel;          /* (2 * kernel_radius + 1)^2 Gaussian weights, 255 at the centre */
+    int32_t kernel_radius;
+    rs_bnb_scratch_t field_bnb;
+
     uint32_t have_last;
     uint64_t last_stamp_us;
     rs_pose2_t last_local;     /* pose of the most recent scan */
@@ -101,6 +111,38 @@ static rs_pgsolve_config_t solver_config(const rs_config_t *cfg)
     sc.huber_scale = cfg->optimization.huber_scale;
     sc.function_tolerance = 1e-9;
     return sc;
+}
+
+/* The likelihood field, its max stack (deep enough that a few root boxes cover the linear window)
+ * and the Gaussian stamp; nothing when the local search reads the submap. */
+static rs_status_t carve_field(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
+{
+    const rs_local_matcher_config_t *lm = &cfg->local;
+    if (lm->recent_scans == 0) return RS_OK;
+    const float res = cfg->submaps.resolution_m;
+    const uint32_t side = lm->field_cells_side;
+    const uint32_t levels = rs_field_levels_for(lm->linear_search_window_m, res, RS_GRID8_MAX_LEVELS);
+    g->field_levels = levels;
+    g->field.width = g->field.height = side;
+    g->field.resolution_m = res;
+    g->field.cells = RS_ARENA_NEW(a, uint8_t, (size_t)side * side);
+    g->field_stack = RS_ARENA_NEW(a, uint8_t, rs_field_stack_bytes(side, side, levels));
+    int32_t r = (int32_t)ceil(3.0 * lm->field_sigma_m / res);
+    if (r > 31) r = 31;
+    g->kernel_radius = r;
+    const uint32_t kw = (uint32_t)(2 * r + 1);
+    g->kernel = RS_ARENA_NEW(a, uint8_t, (size_t)kw * kw);
+    RS_VERIFY(g->field.cells != NULL && g->field_stack != NULL && g->kernel != NULL, RS_ERR_NO_MEMORY);
+    if (a->base != NULL) {
+        const double inv2s2 = (double)res * res / (2.0 * (double)lm->field_sigma_m * lm->field_sigma_m);
+        for (int32_t dy = -r; dy <= r; ++dy) {
+            for (int32_t dx = -r; dx <= r; ++dx) {
+                double v = 255.0 * exp(-(double)(dx * dx + dy * dy) * inv2s2);
+                g->kernel[(size_t)(dy + r) * kw + (size_t)(dx + r)] = (uint8_t)(v + 0.5);
+            }
+        }
+    }
+    return rs_bnb_scratch_init(&g->field_bnb, cfg->max_beams, levels, lm->linear_search_window_m, res, a);
 }
 
 /* One code path for measuring and for carving: see rs_arena_measure. */
@@ -148,6 +190,7 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
     if ((st = rs_bnb_scratch_init(&g->bnb, cfg->max_beams, cb->branch_and_bound_depth - 1u, cb->linear_search_window_m,
                                   cfg->submaps.resolution_m, a)) != RS_OK)
         return st;
+    if ((st = carve_field(g, cfg, a)) != RS_OK) return st;
     rs_pgsolve_config_t sc = solver_config(cfg);
     size_t solver_bytes = rs_pgsolve_mem_required(&sc);
     RS_VERIFY(solver_bytes > 0, RS_ERR_BAD_CONFIG);
@@ -355,6 +398,7 @@ static uint32_t search_loops(rs_graph_t *g, uint32_t ni)
 {
     const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
     if (!sampler_pulse(g, cb->sampling_ratio)) return 0;
+    g->nodes[ni].searched = 1;
     uint32_t added = 0;
     int32_t c1 = nearest_earlier(g, ni, -1, 0);
     if (c1 < 0) return 0;
@@ -388,6 +432,42 @@ static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
 
 /* ---------------------------------------------------------------------------------------------
  * Scans */
+
+/* Stamps the last recent_scans nodes, at their local poses, into the field centred on `centre`:
+ * each point spreads a Gaussian (max, not sum, so dense walls do not outweigh sparse ones). */
+static void render_field(rs_graph_t *g, rs_pose2_t centre)
+{
+    rs_grid8_t *f = &g->field;
+    const int32_t w = (int32_t)f->width, h = (int32_t)f->height, r = g->kernel_radius, kw = 2 * r + 1;
+    const double inv = 1.0 / f->resolution_m;
+    f->origin_x_m = centre.x_m - 0.5 * w * f->resolution_m;
+    f->origin_y_m = centre.y_m - 0.5 * h * f->resolution_m;
+    memset(f->cells, 0, (size_t)w * (size_t)h);
+    const uint32_t k = g->cfg.local.recent_scans;
+    const uint32_t first = g->num_nodes > k ? g->num_nodes - k : 0;
+    for (uint32_t ni = first; ni < g->num_nodes; ++ni) {
+        const node_t *nd = &g->nodes[ni];
+        const double c = cos(nd->local_pose.yaw_rad), s = sin(nd->local_pose.yaw_rad);
+        for (uint32_t i = 0; i < nd->num_points; ++i) {
+            const rs_point2f_t *p = &g->points[nd->first_point + i];
+            double wx = nd->local_pose.x_m + c * p->x_m - s * p->y_m;
+            double wy = nd->local_pose.y_m + s * p->x_m + c * p->y_m;
+            int32_t ix = (int32_t)floor((wx - f->origin_x_m) * inv), iy = (int32_t)floor((wy - f->origin_y_m) * inv);
+            if (ix < -r || iy < -r || ix >= w + r || iy >= h + r) continue;
+            for (int32_t dy = -r; dy <= r; ++dy) {
+                int32_t y = iy + dy;
+                if (y < 0 || y >= h) continue;
+                const uint8_t *krow = &g->kernel[(size_t)(dy + r) * (size_t)kw + (size_t)r];
+                uint8_t *row = &f->cells[(size_t)y * (size_t)w];
+                int32_t x0 = ix - r < 0 ? -ix : -r, x1 = ix + r >= w ? w - 1 - ix : r;
+                for (int32_t dx = x0; dx <= x1; ++dx) {
+                    if (row[ix + dx] < krow[dx]) row[ix + dx] = krow[dx];
+                }
+            }
+        }
+    }
+    rs_field_build_stack(f, g->field_levels, g->field_stack);
+}
 
 static rs_pose2_t predict(const rs_graph_t *g, const rs_frontend_input_t *in)
 {
@@ -447,7 +527,14 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     if (os >= 0 && g->slots[os].num_inserted > 0) {
         const rs_grid_t *gr = &g->active[os];
         const rs_local_matcher_config_t *lm = &c->local;
-        if (lm->linear_search_window_m > 0.0f || lm->angular_search_window_rad > 0.0f) {
+        if (lm->recent_scans > 0 && g->num_nodes > 0) {
+            render_field(g, pose);
+            rs_bnb_result_t r = rs_field_match(&g->field, g->field_stack, g->field_levels, in->points, n, pose,
+                                               lm->linear_search_window_m, lm->angular_search_window_rad,
+                                               lm->field_angular_step_rad, lm->translation_delta_cost_weight,
+                                               lm->rotation_delta_cost_weight, &g->field_bnb);
+            if (r.found) pose = r.pose;
+        } else if (lm->linear_search_window_m > 0.0f || lm->angular_search_window_rad > 0.0f) {
             pose = rs_multires_search(gr, in->points, n, pose, lm->linear_search_window_m,
                                       lm->angular_search_window_rad, lm->translation_delta_cost_weight,
                                       lm->rotation_delta_cost_weight, g->cells, &score);
@@ -498,6 +585,7 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     nd->global_pose = rs_pose_compose(g->global_from_local, pose);
     nd->odom = in->odom;
     nd->has_odom = in->has_odom;
+    nd->searched = 0;
     nd->first_point = g->points_used;
     nd->num_points = n;
     memcpy(&g->points[g->points_used], in->points, sizeof(rs_point2f_t) * n);
@@ -551,6 +639,19 @@ rs_status_t rs_graph_finish(rs_graph_t *g)
     if (g->finished_trajectory) return RS_OK;
     g->finished_trajectory = 1;
     if (g->cfg.optimization.optimize_every_n_nodes == 0 || g->num_nodes == 0) return RS_OK;
+    rs_status_t st = optimize(g, g->cfg.optimization.max_num_final_iterations);
+    if (st != RS_OK || !g->cfg.constraint_builder.final_sweep) return st;
+    /* Final sweep: with the whole trajectory tied together, every node not searched on the way
+     * is matched once against its nearest earlier pass, with the small windows of a fresh closure. */
+    g->travel_at_last_loop_m = g->travel_m;
+    uint32_t added = 0;
+    for (uint32_t ni = 0; ni < g->num_nodes; ++ni) {
+        if (g->nodes[ni].searched) continue;
+        int32_t c1 = nearest_earlier(g, ni, -1, 0);
+        if (c1 >= 0) added += try_loop_closure(g, ni, (uint32_t)c1);
+        g->travel_at_last_loop_m = g->travel_m;
+    }
+    if (added == 0) return RS_OK;
     return optimize(g, g->cfg.optimization.max_num_final_iterations);
 }
 

@@ -230,6 +230,90 @@ static void test_no_heap_calls_after_init(void **state)
     __real_free(arena);
 }
 
+/* The likelihood-field local search (recent_scans > 0) with the final sweep, as the public logs'
+ * profile runs it. */
+static void field_config(rs_config_t *cfg)
+{
+    small_config(cfg);
+    cfg->local.recent_scans = 10;
+    cfg->local.linear_search_window_m = 0.6f;
+    cfg->local.angular_search_window_rad = 0.7f;
+    cfg->local.translation_delta_cost_weight = 1.0f;
+    cfg->local.rotation_delta_cost_weight = 0.0f;
+    cfg->constraint_builder.final_sweep = 1;
+    cfg->optimization.odometry_translation_weight = 25.0f; /* odometry that can be this wrong is weak */
+    cfg->optimization.odometry_rotation_weight = 44.0f;
+}
+
+/* Odometry with a heading jump of `jump` rad at each of `at`: everything after pivots there,
+ * like the public logs' worst steps (up to about 40 degrees in one scan). */
+static void inject_heading_jumps(synth_scan_t *scans, uint32_t n, const uint32_t *at, uint32_t nat, double jump)
+{
+    for (uint32_t j = 0; j < nat; ++j) {
+        const rs_pose2_t pivot = scans[at[j]].odom;
+        const double c = cos(jump), s = sin(jump);
+        for (uint32_t k = at[j]; k < n; ++k) {
+            /* odom' = pivot * R(jump) * (pivot^-1 * odom) */
+            double dx = scans[k].odom.x_m - pivot.x_m, dy = scans[k].odom.y_m - pivot.y_m;
+            scans[k].odom.x_m = pivot.x_m + c * dx - s * dy;
+            scans[k].odom.y_m = pivot.y_m + s * dx + c * dy;
+            scans[k].odom.yaw_rad = atan2(sin(scans[k].odom.yaw_rad + jump), cos(scans[k].odom.yaw_rad + jump));
+        }
+    }
+}
+
+static void test_public_log_settings_survive_odometry_heading_jumps(void **state)
+{
+    (void)state;
+    synth_scan_t *bad = __real_calloc(RUN_SCANS, sizeof *bad);
+    memcpy(bad, g_scans, sizeof *bad * RUN_SCANS);
+    const uint32_t at[] = {40, 110, 180};
+    inject_heading_jumps(bad, RUN_SCANS, at, 3, 0.45); /* 26 degrees, beyond the submap search's 17 */
+    rs_config_t cfg;
+    field_config(&cfg);
+    run_t r, plain;
+    run_all(&r, &cfg, bad, RUN_SCANS);
+    double rmse, worst;
+    node_ate(r.slam, bad, &rmse, &worst);
+    small_config(&cfg); /* the defaults: narrow windows, odometry edges trusted */
+    run_all(&plain, &cfg, bad, RUN_SCANS);
+    double rmse_plain, worst_plain;
+    node_ate(plain.slam, bad, &rmse_plain, &worst_plain);
+    print_message("heading jumps: field search ATE %.4f m (max %.4f), defaults %.4f m (max %.4f)\n", rmse,
+                  worst, rmse_plain, worst_plain);
+    assert_true(rmse < 0.06);
+    assert_true(worst < 0.15);
+    assert_true(rmse_plain > 3.0 * rmse); /* the jumps are a real test, not a free pass */
+    __real_free(plain.arena);
+    __real_free(r.arena);
+    __real_free(bad);
+}
+
+static void test_field_search_is_bit_identical_and_heap_free(void **state)
+{
+    (void)state;
+    rs_config_t cfg;
+    field_config(&cfg);
+    size_t need = rs_slam_mem_required(&cfg);
+    void *arena = __real_malloc(need);
+    rs_slam_t *slam = NULL;
+    assert_int_equal(rs_slam_init(&slam, &cfg, arena, need), RS_OK);
+    g_heap_calls = 0;
+    g_counting = 1;
+    for (uint32_t i = 0; i < RUN_SCANS; ++i) {
+        rs_scan_result_t res;
+        rs_slam_add_scan(slam, &g_scans[i].scan, &g_scans[i].odom, &res);
+    }
+    rs_slam_finish(slam);
+    g_counting = 0;
+    assert_int_equal(g_heap_calls, 0);
+    run_t again;
+    run_all(&again, &cfg, g_scans, RUN_SCANS);
+    assert_true(hash_output(slam) == hash_output(again.slam));
+    __real_free(again.arena);
+    __real_free(arena);
+}
+
 static void test_arena_one_byte_short_is_refused(void **state)
 {
     (void)state;
@@ -341,6 +425,8 @@ int main(void)
         cmocka_unit_test(test_odometry_alone_is_worse_than_slam),
         cmocka_unit_test(test_rerun_is_bit_identical_and_input_changes_output),
         cmocka_unit_test(test_no_heap_calls_after_init),
+        cmocka_unit_test(test_public_log_settings_survive_odometry_heading_jumps),
+        cmocka_unit_test(test_field_search_is_bit_identical_and_heap_free),
         cmocka_unit_test(test_arena_one_byte_short_is_refused),
         cmocka_unit_test(test_bad_scans_are_refused_or_counted_without_changing_state),
         cmocka_unit_test(test_invalid_beams_inside_a_scan_are_dropped_and_counted),

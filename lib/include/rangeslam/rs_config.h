@@ -54,6 +54,13 @@ typedef struct rs_local_matcher_config {
     float rotation_weight;
     uint32_t max_num_iterations;
     uint32_t translation_anchor;   /* rs_translation_anchor_t */
+    /* Search target: 0 = the older active submap; K > 0 = a likelihood field (Gaussian of
+     * field_sigma_m around every point) of the last K nodes, searched exhaustively by
+     * branch-and-bound at field_angular_step_rad, then refined on the submap. */
+    uint32_t recent_scans;
+    float field_sigma_m;
+    float field_angular_step_rad;
+    uint32_t field_cells_side;     /* capacity: side of the likelihood field (cells) */
 } rs_local_matcher_config_t;
 
 typedef enum rs_translation_anchor {
@@ -74,6 +81,7 @@ typedef struct rs_constraint_builder_config {
     uint32_t chain_half_length; /* nodes each side of a candidate rendered into its target */
     uint32_t min_index_gap;     /* nodes this close in sequence are never candidates */
     uint32_t grid_size_cells;   /* capacity: side of the rendered target grid */
+    uint32_t final_sweep;       /* 1: at finish, every node not searched is matched once */
 } rs_constraint_builder_config_t;
 
 typedef struct rs_optimization_config {

@@ -38,10 +38,18 @@ void rs_grid8_build_pyramid(rs_grid8_t *g, uint32_t levels, uint8_t *mem);
 /* Bilinear sampler over a grid8 (rs_grid_sampler_fn). */
 float rs_sample_grid8(const void *grid, double x_m, double y_m, float *dpdx, float *dpdy);
 
+/* A box of 2^level x 2^level offsets from (dx, dy) and its bound (exact score at level 0). */
+typedef struct rs_bnb_candidate {
+    int32_t dx;
+    int32_t dy;
+    int32_t level;
+    float score;
+} rs_bnb_candidate_t;
+
 /* Scratch for one search, sized at init from the largest scan and window. */
 typedef struct rs_bnb_scratch {
     int32_t *cells;        /* 2 * max_points */
-    struct rs_bnb_candidate *candidates;
+    rs_bnb_candidate_t *candidates;
     uint32_t max_candidates;
     uint32_t max_points;
 } rs_bnb_scratch_t;
