@@ -178,6 +178,47 @@ static void test_backward_odom_stamps_fall_back_to_line_order_with_one_warning(v
     assert_int_equal(err.line_number, 4);
 }
 
+static void test_own_odom_copying_the_line_before_takes_the_line_after(void **state)
+{
+    (void)state;
+    /* As in the Radish logs' GMapping output: FLASER's odom fields repeat the ODOM line before the
+     * scan; the scan's own odometry record follows it, unstamped. */
+    char text[8192] = "ODOM 0 0 0 0 0 0 1.0 host 1.0\n"
+                      "ODOM 0.5 0.1 0.05 0 0 0 2.0 host 2.0\n";
+    char line[2048];
+    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 0.5, 0.1, 0.05, 2.0); /* copy of the line before */
+    strcat(text, line);
+    strcat(text, "ODOM 0.7 0.12 0.09 0 0 0 0 host 0\n" /* the odometry at that scan */
+                 "ODOM 0.9 0.15 0.1 0 0 0 2.5 host 2.5\n");
+    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 1.5, 0.2, 0.3, 3.0); /* fields of its own */
+    strcat(text, line);
+    strcat(text, "ODOM 1.6 0.2 0.3 0 0 0 0 host 0\n"
+                 "ODOM 2.0 0.2 0.3 0 0 0 3.5 host 3.5\n");
+    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 2.0, 0.2, 0.3, 4.0); /* a copy, but nothing after */
+    strcat(text, line);
+    const char *p = write_plain("stale_odom.log", text);
+    warn_log_t w = {0};
+    rs_log_options_t o = opts_with(&w);
+    rs_log_t *log = NULL;
+    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
+    rs_log_stats_t st;
+    rs_log_get_stats(log, &st);
+    assert_int_equal(st.time_policy, RS_LOG_TIME_LINE_ORDER);
+    assert_int_equal(st.scans_odom_after, 1);
+    assert_non_null(strstr(w.last, "1 scans whose own fields only copy the ODOM line before"));
+    rs_log_scan_t s;
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_float_equal(s.odom.x_m, 0.7, EPS);
+    assert_float_equal(s.odom.y_m, 0.12, EPS);
+    assert_float_equal(s.odom.yaw_rad, 0.09, EPS);
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_float_equal(s.odom.x_m, 1.5, EPS); /* own fields that copy nothing are kept */
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_float_equal(s.odom.x_m, 2.0, EPS); /* no line after it: the copy is all there is */
+    assert_int_equal(rs_log_next(log, &s), 0);
+    rs_log_close(log);
+}
+
 static void test_robotlaser_takes_last_odom_before_it_and_remissions(void **state)
 {
     (void)state;
@@ -530,9 +571,11 @@ static void test_shared_radish_log_if_present(void **state)
     assert_non_null(strstr(w.last, "440 of 7814 ODOM stamps"));
     rs_log_scan_t s;
     assert_int_equal(rs_log_next(log, &s), 1);
-    /* first FLASER of the log: odom 0.889320 -0.124466 -0.496218, corrected 0.89706 -0.180771 -0.454003 */
-    assert_float_equal(s.odom.x_m, 0.889320, 1e-9);
-    assert_float_equal(s.odom.yaw_rad, -0.496218, 1e-9);
+    /* first FLASER of the log (line 145): odom 0.889320 -0.124466 -0.496218, a copy of ODOM line 144;
+     * corrected 0.89706 -0.180771 -0.454003. Its odometry is the unstamped line 146 after it. */
+    assert_int_equal(st.scans_odom_after, 440);
+    assert_float_equal(s.odom.x_m, 0.875141, 1e-9);
+    assert_float_equal(s.odom.yaw_rad, -0.470114, 1e-9);
     assert_float_equal(s.reference_pose.y_m, -0.180771, 1e-9);
     assert_int_equal(s.scan.stamp_us, 21019900);
     rs_log_close(log);
@@ -558,6 +601,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_odometry_interpolated_at_scan_stamps),
         cmocka_unit_test(test_backward_odom_stamps_fall_back_to_line_order_with_one_warning),
+        cmocka_unit_test(test_own_odom_copying_the_line_before_takes_the_line_after),
         cmocka_unit_test(test_robotlaser_takes_last_odom_before_it_and_remissions),
         cmocka_unit_test(test_gzip_and_plain_give_the_same_scans),
         cmocka_unit_test(test_garbage_truncated_and_invalid_ranges_are_counted_and_skipped),

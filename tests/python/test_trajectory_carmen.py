@@ -119,5 +119,7 @@ def test_shared_logs_match_the_c_reader_when_present():
     assert len(log.scans) == 910 and len(log.odom) == 14541 and not log.skipped
     odo, policy = log.odometry_poses()
     assert policy == "line-order"
-    assert odo[0].tolist() == pytest.approx([0.700521, 0.020415, -0.476332])
+    # The first FLASER's own odom fields (0.700521 0.020415 -0.476332) copy the ODOM line before it;
+    # the unstamped ODOM line after it (line 177) is the odometry at the scan, as in the C reader.
+    assert odo[0].tolist() == pytest.approx([0.603797, -0.001865, -0.371531])
     assert log.reference_poses()[0].tolist() == pytest.approx([0.600266, -0.0320327, -0.354665])

@@ -793,11 +793,26 @@ static void assign_by_stamps(rs_log_t *log)
     }
 }
 
+static int same_pose(rs_pose2_t a, rs_pose2_t b) { return a.x_m == b.x_m && a.y_m == b.y_m && a.yaw_rad == b.yaw_rad; }
+
+/* Line order: the scan's own odometry fields, unless they are merely a copy of the last ODOM line
+ * before it (a stale sample, not the odometry at the scan: the Radish logs' GMapping output writes
+ * the scan's own odometry record as the next, unstamped ODOM line); then the first ODOM line after
+ * the scan and before the next one. Else the last ODOM line before it. */
 static void assign_by_line_order(rs_log_t *log)
 {
     for (uint32_t i = 0; i < log->num_scans; i++) {
         rs_log_scan_rec_t *s = &log->scans[i];
-        if (s->has_own_odom) {
+        const uint32_t after = s->odom_before; /* index of the first ODOM line after the scan */
+        const uint32_t next_scan_before = i + 1u < log->num_scans ? log->scans[i + 1u].odom_before : log->num_odom;
+        const int has_after = after < log->num_odom && after < next_scan_before;
+        const int stale =
+            s->has_own_odom && s->odom_before > 0u && same_pose(s->own_odom, log->odom[s->odom_before - 1u].pose);
+        if (stale && has_after) {
+            s->odom = log->odom[after].pose;
+            s->has_odom = 1;
+            log->stats.scans_odom_after++;
+        } else if (s->has_own_odom) {
             s->odom = s->own_odom;
             s->has_odom = 1;
         } else if (s->odom_before > 0u) {
@@ -883,8 +898,10 @@ static rs_status_t decide_time(rs_log_t *log, rs_log_error_t *err)
             snprintf(msg, sizeof msg,
                      "warning: %s: odometry paired with scans by line order, not by time stamp: %s. Each "
                      "scan takes its own line's odometry fields (FLASER odom_x/odom_y/odom_theta) or else "
-                     "the last ODOM line before it; %u scan stamps were synthesised to keep time increasing.",
-                     log->path, why, log->stats.scan_stamps_synthesised);
+                     "the last ODOM line before it; %u scans whose own fields only copy the ODOM line before "
+                     "them took the ODOM line right after them instead; %u scan stamps were synthesised to "
+                     "keep time increasing.",
+                     log->path, why, log->stats.scans_odom_after, log->stats.scan_stamps_synthesised);
             emit_warning(log, msg);
         }
     } else {

@@ -90,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nIntel with capacities sized to the log {INTEL_SIZED}: arena {sized['arena_bytes']} bytes "
               f"({sized['arena_bytes'] / 2**20:.1f} MiB), ATE {sized_ate:.3f} m, {sized['scans_per_s']:.0f} scans/s")
         print("arena scaling: 2 x max_cells_side^2 x 2.7 B (active submaps + pyramids) + 8 B per stored point "
-              "+ ~100 B per node + ~700 B per constraint (edge + solver fill) + 32 kB tables")
+              "+ ~100 B per node + ~700 B per constraint (edge + solver fill) + 32 kB tables; with the likelihood-field "
+              "search (recent_scans > 0) also field_cells_side^2 x (1 + levels) B, levels = log2 of the window in cells")
     if args.json:
         Path(args.json).write_text(json.dumps({"rows": rows, "intel_sized": sized}, indent=2))
     return 0

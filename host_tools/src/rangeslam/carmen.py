@@ -133,7 +133,15 @@ class CarmenLog:
                           wrap_angle(poses[k, 2] + a * dth))
             return out, "stamps"
         for i, s in enumerate(self.scans):
-            if s.own_odom is not None:
+            after = s.odom_before  # index of the first ODOM line after the scan
+            next_before = self.scans[i + 1].odom_before if i + 1 < len(self.scans) else len(self.odom)
+            has_after = after < len(self.odom) and after < next_before
+            # Own fields that merely copy the ODOM line before the scan are stale: take the line after.
+            stale = (s.own_odom is not None and s.odom_before > 0
+                     and tuple(s.own_odom) == tuple(self.odom[s.odom_before - 1].pose))
+            if stale and has_after:
+                out[i] = self.odom[after].pose
+            elif s.own_odom is not None:
                 out[i] = s.own_odom
             elif s.odom_before > 0:
                 out[i] = self.odom[s.odom_before - 1].pose

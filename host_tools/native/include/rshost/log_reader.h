@@ -43,7 +43,10 @@
  *    in theta. A scan outside the ODOM stream's time span takes the nearest ODOM pose when it lies
  *    within options.odom_hold_max_us of it (counted in stats.scans_odom_held), else has_odom = 0.
  *  - LINE_ORDER: a scan takes the odometry fields of its own line when the format has them
- *    (FLASER odom_*), else the last ODOM line before it; none before it -> has_odom = 0.
+ *    (FLASER odom_*), else the last ODOM line before it; none before it -> has_odom = 0. Own
+ *    fields that are exactly the last ODOM line before the scan are a stale copy, not the
+ *    odometry at the scan: then the first ODOM line after the scan (and before the next scan) is
+ *    taken, when there is one (stats.scans_odom_after counts them).
  *  - AUTO (default): STAMPS when every ODOM stamp is present and strictly increasing, every scan
  *    stamp is present and strictly increasing, and every scan lies within the ODOM span (plus
  *    odom_hold_max_us); otherwise LINE_ORDER, and ONE warning says so, why, and how many lines.
@@ -155,6 +158,7 @@ typedef struct rs_log_stats {
     uint32_t odom_stamps_bad;         /* ODOM stamps missing, duplicated or going backwards */
     uint32_t scan_stamps_bad;         /* scan stamps missing, duplicated or going backwards */
     uint32_t scan_stamps_synthesised;
+    uint32_t scans_odom_after; /* LINE_ORDER: own fields were a stale copy; the next ODOM line was used */
     uint32_t scans_without_odom;
     uint32_t scans_odom_held;         /* STAMPS: outside the ODOM span, nearest pose taken */
     uint32_t max_beams_seen;
