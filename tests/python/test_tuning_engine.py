@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from rangeslam.tuning.acquisition import log_ei, log_ei_and_grad, log_h
 from rangeslam.tuning.engine import (
+    EngineOptions,
     Observation,
     Optimizer,
     Standardiser,
@@ -123,15 +124,31 @@ def test_log_ei_gradient_in_x_matches_finite_differences():
 
 
 def test_initial_design_size_is_quadratic_and_capped():
-    assert initial_design_size(5, 1000) == 21  # (d+1)(d+2)/2
-    assert initial_design_size(5, 300) == 21
-    assert initial_design_size(5, 60) == 12  # capped at 2(d+1)
+    assert initial_design_size(5, 1000) == 30  # d(d+1)
+    assert initial_design_size(6, 1000) == 42
+    assert initial_design_size(5, 60) == 24  # capped at 40 % of the budget
     assert initial_design_size(2, 30) == 6
-    assert initial_design_size(6, 100) == 14
-    assert initial_design_size(6, 400) == 28  # a tenth of a large budget lifts the cap
-    assert initial_design_size(12, 60) == 26
-    assert initial_design_size(12, 10) == 10  # never above the budget
+    assert initial_design_size(6, 100) == 40
+    assert initial_design_size(12, 60) == 24
+    assert initial_design_size(12, 30) == 13  # never below d+1 ...
+    assert initial_design_size(12, 10) == 10  # ... nor above the budget
     assert initial_design_size(3, 2) == 2
+
+
+def test_a_proposal_on_a_known_point_becomes_the_next_sobol_point():
+    s = SearchSpace([Param("x", 0.0, 1.0), Param("y", 0.0, 1.0)])
+    obs = []
+    for i in range(8):
+        u = Optimizer(s, 30, seed=5, n_init=6).design_point(i)
+        obs.append(Observation(u, float(np.sum((u - 0.35) ** 2))))
+    gp = Optimizer(s, 30, seed=5, n_init=6, options=EngineOptions(min_distance=0.0)).suggest(obs)[0]
+    assert gp.generator == "gp"
+    # with a tolerance wider than any gap every log-EI peak counts as "on a known point"
+    wide = Optimizer(s, 30, seed=5, n_init=6, options=EngineOptions(min_distance=0.9))
+    p = wide.suggest(obs)[0]
+    assert p.generator == "sobol"
+    np.testing.assert_array_equal(p.u, wide.design_point(8))
+    assert np.max(np.abs(p.u - gp.u)) > 1e-6
 
 
 def test_outcome_transform_round_trips_and_leaves_right_skew_alone():

@@ -21,6 +21,7 @@ from rangeslam.tuning.data import Dataset, data_from_mapping
 from rangeslam.tuning.runners import (
     CommandRunner,
     SlamRunner,
+    f32_inside_bounds,
     format_value,
     make_runner,
     render_template,
@@ -179,6 +180,19 @@ def test_command_wrapping_rangeslam_run_equals_the_built_in_runner(tmp_path: Pat
     assert got.metrics == ref.metrics
     assert (tmp_path / "command" / "map.pgm").read_bytes() == (tmp_path / "builtin" / "map.pgm").read_bytes()
     assert (tmp_path / "command" / "traj.txt").read_bytes() == (tmp_path / "builtin" / "traj.txt").read_bytes()
+
+
+def test_reals_on_a_core_bound_stay_inside_it_as_floats() -> None:
+    import numpy as np
+
+    got = f32_inside_bounds({"constraint_builder.min_score": 0.99, "max_range": 15.0, "min_range": 0.01,
+                             "optimize_every_n_nodes": 2000, "not.a.key": 7.5})
+    # 0.99 rounds up to 0.99000001 as a float, which the core's validation refuses
+    assert float(np.float32(0.99)) > 0.99
+    assert float(np.float32(got["constraint_builder.min_score"])) <= 0.99
+    assert got["constraint_builder.min_score"] == pytest.approx(0.99, abs=1e-7)
+    assert got["max_range"] == 15.0 and got["min_range"] == 0.01  # inside already: untouched
+    assert got["optimize_every_n_nodes"] == 2000 and got["not.a.key"] == 7.5
 
 
 if __name__ == "__main__":

@@ -26,14 +26,15 @@ from .space import SearchSpace
 def initial_design_size(dim: int, budget: int) -> int:
     """Sobol trials before the GP takes over.
 
-    Quadratic in the dimension like the paper's design: (d+1)(d+2)/2, the number of coefficients of a
-    full quadratic response surface in d parameters, but capped at max(2(d+1), budget/10): beyond
-    that the GP learns more from its own proposals than from more space-filling points (Ax's legacy
-    rule is max(5, min(2d, budget/5))). Never below d+1 (the fewest points that pin down a trend in
-    every direction), never above the budget. d=2: 6; d=6 with 100: 14; paper5 (d=5) with 60: 12.
+    Quadratic in the dimension like the paper's design: d(d+1), two points for each of the d(d+1)/2
+    second-order coefficients of a quadratic response surface in d parameters, capped at 40 % of the
+    budget so the model keeps most of the trials; never below d+1 (the fewest points that pin down a
+    trend in every direction), never above the budget. d=2 with 30: 6; d=6 with 100: 40; paper5
+    (d=5) with 60: 24. Hartmann6 reached its narrow global basin in 3 of seeds 0-9 with 14 points, 5
+    with 28 and 6 with 40: the space-filling points are what finds it, a stationary model fitted on
+    the wide local basin does not predict it.
     """
-    quad = (dim + 1) * (dim + 2) // 2
-    return max(1, min(budget, max(min(quad, max(2 * (dim + 1), budget // 10)), dim + 1)))
+    return max(1, min(budget, max(min(dim * (dim + 1), (2 * budget) // 5), dim + 1)))
 
 
 @dataclass
@@ -65,6 +66,8 @@ class EngineOptions:
     large_n: int = 120          # above this many points: warm start only (fits cost O(n^3))
     winsorize: float = 1.5      # clip the bad tail at Q3 + w IQR before fitting (Ax: 1.5); 0 = off
     power_transform: bool = True  # Yeo-Johnson on the standardised outcomes (HEBO): skew hides basins
+    min_distance: float = 1e-3  # log EI peaking this close (max-norm, unit cube) to a known point: take
+                                # the next Sobol point instead (the model has converged there)
     priors: Priors = field(default_factory=Priors)
 
 
@@ -211,23 +214,28 @@ class Optimizer:
                     F = np.array(fantasies)
                     gp = gp.condition(F, gp.predict(F)[0])
             prop = self._propose(gp, st, len(obs), rng)
+            if prop is None:  # the model only wants to re-measure known points: explore instead
+                prop = Proposal(self.design_point(i), "sobol")
             out.append(prop)
             gp = gp.condition(prop.u[None], gp.predict(prop.u[None])[0])
         return out
 
     def _propose(self, gp: GaussianProcess, st: Standardiser, n_obs: int, rng: np.random.Generator
-                 ) -> Proposal:
+                 ) -> Proposal | None:
         Xo = gp.X[:n_obs]
         mu_obs = gp.predict(Xo)[0]
         best = float(np.min(mu_obs))  # noisy incumbent: best posterior mean over observed points
-        u, mu, var, val = self._ei_step(gp, best, Xo[np.argsort(mu_obs)[:5]], rng)
+        step = self._ei_step(gp, best, Xo[np.argsort(mu_obs)[:5]], rng, n_obs)
+        if step is None:
+            return None
+        u, mu, var, val = step
         return Proposal(u, "gp", float(st.raw(mu)), float(st.raw_sd(mu, math.sqrt(var))), float(val))
 
-    def _ei_step(self, gp: GaussianProcess, best: float, top: np.ndarray, rng: np.random.Generator
-                 ) -> tuple[np.ndarray, float, float, float]:
+    def _ei_step(self, gp: GaussianProcess, best: float, top: np.ndarray, rng: np.random.Generator,
+                 n_obs: int) -> tuple[np.ndarray, float, float, float] | None:
         """The lattice point with the highest log EI over `best` (model scale) and its mean, variance
         and log EI: multi-start optimisation with extra raw samples around `top`, then the integer
-        neighbours of the five best end points."""
+        neighbours of every end point."""
         o = self.options
         d = self.space.dim
         local = []
@@ -237,14 +245,18 @@ class Optimizer:
                 local.append(np.repeat(top, per, axis=0) + scale * rng.standard_normal((per * len(top), d)))
         ends, _ = maximise(lambda X: log_ei_and_grad(gp, X, best), d, rng, o.raw_samples, o.num_restarts,
                            np.vstack(local) if local else None)
-        cands = np.vstack([self.space.rounded_neighbours(e) for e in ends[: min(5, len(ends))]])
+        cands = np.vstack([self.space.rounded_neighbours(e) for e in ends])
         cands = np.unique(cands, axis=0)
         mu, var = gp.predict(cands)
         vals = log_ei(mu, var, best)
         order = np.argsort(-vals)
         choice = order[0]
+        dist = np.array([np.min(np.max(np.abs(gp.X - c), axis=1)) for c in cands])
+        d_obs = np.min(np.max(np.abs(gp.X[:n_obs] - cands[choice]), axis=1))
+        if o.min_distance > 0 and d_obs <= o.min_distance:
+            return None  # log EI peaks on an observed point: the model has converged there
         for j in order:  # skip points already observed or pending when an alternative exists
-            if np.min(np.max(np.abs(gp.X - cands[j]), axis=1)) > 1e-9:
+            if dist[j] > 1e-9:
                 choice = j
                 break
         return cands[choice], float(mu[choice]), float(var[choice]), float(vals[choice])

@@ -19,9 +19,13 @@ def _plain(v: Any) -> Any:
 
 def write_profile(path: Path, params: dict[str, Any], sensor: str, metadata: dict[str, Any]) -> None:
     """params are written as evaluated (ints stay ints, reals rounded to 6 significant digits only in
-    the metadata); metadata goes under `tuning`."""
+    the metadata; a real on an F32 bound is nudged inside after float rounding); metadata goes
+    under `tuning`."""
+    from .runners import f32_inside_bounds  # the core must accept the file as written
+
     doc: dict[str, Any] = {"sensor": sensor}
-    doc.update({k: params[k] for k in sorted(params)})
+    safe = f32_inside_bounds(params)
+    doc.update({k: safe[k] for k in sorted(safe)})
     doc["tuning"] = {k: (_plain(v) if not isinstance(v, dict) else {a: _plain(b) for a, b in v.items()})
                      for k, v in metadata.items()}
     doc["tuning"]["tool"] = f"tune-profile {__version__}"

@@ -109,7 +109,7 @@ class SlamRunner:
     def _make_map(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> str:
         """Writes workdir/map.yaml (+ .pgm); returns why it failed, or ''."""
         profile = workdir / "profile.yaml"
-        profile.write_text(yaml.safe_dump(dict(params), sort_keys=True), encoding="utf-8")
+        profile.write_text(yaml.safe_dump(f32_inside_bounds(params), sort_keys=True), encoding="utf-8")
         code, msg = self._call(["run", "--log", str(dataset.log), "--profile", str(profile),
                                 "--map-out", str(workdir / "map.pgm"), "--traj-out", str(workdir / "traj.txt"),
                                 "--seed", str(seed)], self.timeout_s)
@@ -151,6 +151,28 @@ def _fill_command(token: str, values: dict[str, str], where: str) -> str:
                              + " ".join(f"{{{p}}}" for p in PLACEHOLDERS) + ")")
         return values[name]
     return _CMD_FIELD.sub(sub, token)
+
+
+def f32_inside_bounds(params: dict[str, Any]) -> dict[str, Any]:
+    """The parameters with every real value of an F32 key moved inside the key's bounds after
+    rounding to float: the core validates the stored float against the double bounds, so e.g. a
+    min_score of exactly 0.99 (0.99000001 as a float) would be refused."""
+    from .schema import load_keys
+
+    keys = load_keys()
+    out = dict(params)
+    for name, v in params.items():
+        key = keys.get(name)
+        if key is None or key.type != "real" or isinstance(v, bool) or not isinstance(v, (int, float)):
+            continue
+        f = np.float32(v)
+        if float(f) > key.high:
+            f = np.nextafter(np.float32(key.high), np.float32(-np.inf))
+        elif float(f) < key.low:
+            f = np.nextafter(np.float32(key.low), np.float32(np.inf))
+        if float(f) != float(np.float32(v)):
+            out[name] = float(f)
+    return out
 
 
 def format_value(v: Any) -> str:
