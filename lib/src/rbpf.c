@@ -1,24 +1,26 @@
 /*
  * GMapping-style Rao-Blackwellized particle filter (Grisetti et al.; openslam_gmapping's
- * gridslamprocessor / scanmatcher / motionmodel, with its ROS defaults), in fixed memory.
+ * gridslamprocessor / scanmatcher / motionmodel, with its ROS defaults), in fixed memory, with a
+ * correlative pre-search of every scan's step for scans far apart under poor odometry.
  *
- * Each scan moves every particle by a sample of the odometry motion model (drawFromMotion).
- * After linearUpdate of travel or angularUpdate of turn (every scan without odometry) the filter
- * updates: each particle's pose is refined by greedy hill climbing on its own map (score
- * sum exp(-d^2/sigma)), weighted by the likelihood sum -d^2/lsigma, the weights are flattened by
- * ogain, the set is resampled (systematic, from the instance PRNG) when Neff < resampleThreshold
- * * N, and the scan is written into every particle's map. Each update is a node; the particle with
- * the highest accumulated log-likelihood gives the node poses.
+ * Each scan is first matched on the best particle's map around the odometry prediction (two
+ * priors: the odometry's and a wide one; see SEARCH_*); every particle then moves by the matched
+ * step through drawFromMotion with shrunk noise (alternate particles take the wide prior's match
+ * when the two disagree). After linearUpdate of travel or angularUpdate of turn (every scan
+ * without odometry) the filter updates: each particle's pose is refined by greedy hill climbing
+ * on its own map (score sum exp(-d^2/sigma)), weighted by the likelihood sum -d^2/lsigma, the
+ * weights are flattened by ogain, the set is resampled (systematic, from the instance PRNG) when
+ * Neff < resampleThreshold * N, and the scan is written into every particle's map. Each update
+ * is a node; the particle with the highest accumulated log-likelihood gives the node poses.
  *
  * Maps: one int8 log-odds grid per particle (hit +4, miss -1: a cell is occupied when more than
  * a fifth of the rays that reached it ended there), copied on resampling into the slots of the
  * particles that died (only the known region is copied). Trajectories: one pose array per
  * particle, copied with the map. Memory, dominated by the maps:
- *   particles x (map_size^2 + 24 x max_nodes) + map_size^2 / 8 + 8 x max_nodes + 16 x max_beams
- * Defaults (30 particles, 1600 cells = 80 m at 5 cm, 8192 nodes): about 83 MB; a 40 m map with
- * 2048 nodes and 30 particles: about 21 MB.
- * Without odometry the motion prior is zero (the particles do not spread) and every scan is an
- * update: the filter degrades to per-particle scan matching.
+ *   particles x (map_size^2 + 24 x max_nodes) + 1.25 x map_size^2 (pre-search fields)
+ *   + map_size^2 / 8 + 8 x max_nodes + 24 x max_beams + 4 x (2 x 0.9 m / delta + 1)^2
+ * Defaults (30 particles, 1600 cells = 80 m at 5 cm): about 83 MB.
+ * Without odometry the motion prior is the widest window and every scan is an update.
  */
 #include <math.h>
 #include <string.h>
@@ -34,6 +36,43 @@
 #define FREE_CELL_RATIO 1.41421356237309515 /* gmapping's m_freeCellRatio: the free probe sqrt(2) cells back */
 #define NULL_LIKELIHOOD (-0.5)              /* gmapping's m_nullLikelihood for a beam without match */
 #define MAX_CLIMB_ROUNDS 200u               /* bounds the hill climbing: 6 scores per round */
+/* The climb refines the pre-search's pose: it stays within a few of its steps of its start, so a
+ * flat or ambiguous score cannot carry it off along a corridor or round a symmetric room. */
+#define CLIMB_MAX_LINEAR_M 0.15
+#define CLIMB_MAX_ANGULAR_RAD 0.05
+
+/* Correlative pre-search of every scan's step (not in gmapping, whose logs have dense scans): with
+ * scans a metre apart and odometry off by decimetres and tens of degrees, the hill climbing's
+ * basin (a cell or two) is far too small. One exhaustive search on the best particle's map around
+ * the odometry prediction gives the step every particle then moves by. */
+#define SEARCH_LINEAR_M 0.9           /* largest +- window in x and y */
+#define SEARCH_ANGULAR_RAD 0.8        /* largest +- window in yaw (46 degrees) */
+/* The odometry step's error, 1 sigma, grows with the step: tight, since well-paired wheel odometry
+ * is better over one step than a match in a corridor (which slides along it). The wide prior takes
+ * the heavy tail (a scan paired with a stale sample: decimetres, tens of degrees); the windows span
+ * 3 sigma of it. */
+#define SIGMA_T0_M 0.03
+#define SIGMA_T_PER_M 0.1
+#define SIGMA_R0_RAD 0.02
+#define SIGMA_R_PER_RAD 0.1
+#define SIGMA_R_PER_M 0.02
+#define WEAK_PRIOR_SCALE 4.0          /* the wide (heavy-tail) prior's sigmas over the odometry's */
+#define SPLIT_LINEAR_M 0.1            /* the two priors' matches differ by more: alternate */
+#define SPLIT_ANGULAR_RAD 0.026       /* particles follow each, the weights decide */
+/* The tracked pose (the next prediction's origin and the pose of motion-filtered scans) follows
+ * the wide prior's match only when it fits clearly better: a near tie is a corridor's slide. */
+#define SWITCH_MIN_GAIN 0.03          /* mean field units */
+#define SEARCH_PRIOR_WEIGHT 0.05      /* per squared sigma off the prediction, mean field units */
+#define SEARCH_MIN_SCORE 0.25         /* below this mean field value the odometry step is kept */
+#define SEARCH_ANGLE_STEP_RAD 0.00873 /* 0.5 degree: the fine step; the coarse one is twice it */
+#define SEARCH_SPACING_M 0.1          /* searched points at least this far apart in scan order, so
+                                       * the many close hits of a corridor do not outvote far ones */
+#define FIELD_LEVELS 3                /* field 255 at a hit, falling with the L1 cell distance */
+#define FIELD_UNKNOWN 30              /* an endpoint in unknown space: above one in seen free space */
+/* A matched step is far better than an odometry one: gmapping's motion noise shrinks, most in
+ * rotation (srt/stt), whose full value (0.2 rad per metre) would undo the match. */
+#define MATCHED_NOISE_SCALE 0.1
+#define MATCHED_TRANSLATION_NOISE_SCALE 0.5
 
 typedef struct particle {
     rs_pose2_t pose;
@@ -54,14 +93,20 @@ struct rs_rbpf {
     uint8_t *marks;
     rs_point2f_t *world;    /* scratch: the scan in the map frame */
     rs_point2f_t *probe;    /* scratch: the free probe of each beam, robot frame */
+    rs_point2f_t *sparse;   /* scratch: the scan thinned for the pre-search */
     double *w;              /* scratch: normalised weights */
     uint32_t *count;        /* scratch: children per particle at resampling */
+    uint8_t *field;         /* scratch: the pre-search's smoothed hit field, map_size^2 */
+    uint8_t *coarse;        /* scratch: its 2 x 2 max, (map_size / 2)^2 */
+    uint32_t *sums;         /* scratch: the pre-search's score per offset */
+    int32_t search_cells;   /* +- window in cells */
+    uint32_t searches, corrections, splits;
     uint64_t *stamps;
     uint32_t num_nodes;
     uint32_t best;
     rs_pose2_t last_odom;
     uint32_t last_has_odom;
-    rs_pose2_t node_odom;   /* odometry at the last node: motion-filtered scans hang off it */
+    rs_pose2_t track;       /* the robot's pose: the best particle's, moved by matched steps */
     uint64_t last_stamp_us;
     double linear_m;
     double angular_rad;
@@ -106,11 +151,18 @@ static rs_status_t build(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *a)
     f.marks = RS_ARENA_NEW(a, uint8_t, rs_lomap_marks_bytes(rc->map_size_cells, rc->map_size_cells));
     f.world = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     f.probe = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
+    f.sparse = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     f.w = RS_ARENA_NEW(a, double, f.n);
     f.count = RS_ARENA_NEW(a, uint32_t, f.n);
     f.stamps = RS_ARENA_NEW(a, uint64_t, cfg->max_nodes);
-    RS_VERIFY(f.marks != NULL && f.world != NULL && f.probe != NULL && f.w != NULL &&
-                  f.count != NULL && f.stamps != NULL,
+    f.search_cells = (int32_t)ceil(SEARCH_LINEAR_M / rc->resolution_m);
+    const uint32_t side = 2u * (uint32_t)f.search_cells + 1u; /* >= both levels' sides */
+    f.field = RS_ARENA_NEW(a, uint8_t, (size_t)rc->map_size_cells * rc->map_size_cells);
+    f.coarse = RS_ARENA_NEW(a, uint8_t, (size_t)(rc->map_size_cells / 2u) * (rc->map_size_cells / 2u));
+    f.sums = RS_ARENA_NEW(a, uint32_t, (size_t)side * side);
+    RS_VERIFY(f.marks != NULL && f.world != NULL && f.probe != NULL && f.sparse != NULL && f.w != NULL &&
+                  f.count != NULL && f.stamps != NULL && f.field != NULL && f.coarse != NULL &&
+                  f.sums != NULL,
               RS_ERR_NO_MEMORY);
     f.update.hit = LO_HIT;
     f.update.miss = LO_MISS;
@@ -153,11 +205,15 @@ rs_status_t rs_rbpf_init(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *ar
     return RS_OK;
 }
 
-/* gmapping's drawFromMotion: the odometry step `d` (in the previous pose's frame) with noise
- * growing with translation (srr, srt) and rotation (str, stt). */
-static rs_pose2_t draw_from_motion(rs_rbpf_t *f, rs_pose2_t pose, rs_pose2_t d)
+/* gmapping's drawFromMotion: the step `d` (in the previous pose's frame) with noise growing with
+ * translation (srr, srt) and rotation (str, stt). `scale` < 1 marks a matched step: its rotation
+ * noise (srt, stt) is scaled by it, its translation noise (srr, str) by
+ * MATCHED_TRANSLATION_NOISE_SCALE. */
+static rs_pose2_t draw_from_motion(rs_rbpf_t *f, rs_pose2_t pose, rs_pose2_t d, double scale)
 {
-    const double srr = f->rc.srr, srt = f->rc.srt, str = f->rc.str, stt = f->rc.stt;
+    const double tscale = scale < 1.0 ? MATCHED_TRANSLATION_NOISE_SCALE : 1.0;
+    const double srr = tscale * f->rc.srr, srt = scale * f->rc.srt, str = tscale * f->rc.str,
+                 stt = scale * f->rc.stt;
     const double sxy = 0.3 * srr;
     const double ax = fabs(d.x_m), ay = fabs(d.y_m), at = fabs(d.yaw_rad);
     rs_pose2_t noisy;
@@ -257,6 +313,11 @@ static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *po
             case 4: local.yaw_rad += adelta; break;
             default: local.yaw_rad -= adelta; break;
             }
+            if (fabs(local.x_m - pose->x_m) > CLIMB_MAX_LINEAR_M ||
+                fabs(local.y_m - pose->y_m) > CLIMB_MAX_LINEAR_M ||
+                fabs(local.yaw_rad - pose->yaw_rad) > CLIMB_MAX_ANGULAR_RAD) {
+                continue;
+            }
             double sc = evaluate(f, m, local, pts, n, NULL);
             if (sc > current_score) {
                 current_score = sc;
@@ -271,6 +332,171 @@ static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *po
     current.yaw_rad = rs_wrap_angle(current.yaw_rad);
     *pose = current;
     return best_score;
+}
+
+/* Fills f->field over the window [x0, x0 + ww) x [y0, y0 + wh) of m: 255 on an occupied cell,
+ * 155 and 35 one and two cells (L1) away (a Gaussian of one cell), beyond that FIELD_UNKNOWN on
+ * unknown cells and 0 on free ones (endpoints in seen free space refute a pose); and f->coarse, each
+ * cell the max of a 2 x 2 block of the field (cw x ch cells). */
+static void build_field(rs_rbpf_t *f, const rs_lomap_t *m, int32_t x0, int32_t y0, int32_t ww,
+                        int32_t wh)
+{
+    static const uint8_t weight[FIELD_LEVELS + 1] = {0, 35, 155, 255};
+    const int8_t *cells = (const int8_t *)m->cells;
+    uint8_t *fd = f->field;
+    for (int32_t y = 0; y < wh; ++y) {
+        const int8_t *src = cells + (size_t)(y0 + y) * m->width + (size_t)x0;
+        uint8_t *row = fd + (size_t)y * (size_t)ww;
+        for (int32_t x = 0; x < ww; ++x) row[x] = src[x] > 0 ? FIELD_LEVELS : 0;
+        for (int32_t x = 1; x < ww; ++x) if (row[x - 1] > row[x] + 1) row[x] = (uint8_t)(row[x - 1] - 1);
+        for (int32_t x = ww - 2; x >= 0; --x) if (row[x + 1] > row[x] + 1) row[x] = (uint8_t)(row[x + 1] - 1);
+    }
+    for (int32_t y = 1; y < wh; ++y) {
+        uint8_t *row = fd + (size_t)y * (size_t)ww, *prev = row - ww;
+        for (int32_t x = 0; x < ww; ++x) if (prev[x] > row[x] + 1) row[x] = (uint8_t)(prev[x] - 1);
+    }
+    for (int32_t y = wh - 2; y >= 0; --y) {
+        uint8_t *row = fd + (size_t)y * (size_t)ww, *next = row + ww;
+        for (int32_t x = 0; x < ww; ++x) if (next[x] > row[x] + 1) row[x] = (uint8_t)(next[x] - 1);
+    }
+    for (int32_t y = 0; y < wh; ++y) {
+        const int8_t *src = cells + (size_t)(y0 + y) * m->width + (size_t)x0;
+        uint8_t *row = fd + (size_t)y * (size_t)ww;
+        for (int32_t x = 0; x < ww; ++x) {
+            row[x] = row[x] != 0 ? weight[row[x]] : src[x] < 0 ? 0 : FIELD_UNKNOWN;
+        }
+    }
+    const int32_t cw = ww / 2, ch = wh / 2;
+    for (int32_t y = 0; y < ch; ++y) {
+        const uint8_t *r0 = fd + (size_t)(2 * y) * (size_t)ww, *r1 = r0 + ww;
+        uint8_t *out = f->coarse + (size_t)y * (size_t)cw;
+        for (int32_t x = 0; x < cw; ++x) {
+            uint8_t v = r0[2 * x] > r0[2 * x + 1] ? r0[2 * x] : r0[2 * x + 1];
+            uint8_t u = r1[2 * x] > r1[2 * x + 1] ? r1[2 * x] : r1[2 * x + 1];
+            out[x] = v > u ? v : u;
+        }
+    }
+}
+
+/* One level of the search: yaw centre.yaw + a * astep for |a| <= na, offsets of +-L cells of a
+ * field (fw x fh cells of res, lower-left corner at ox, oy) around centre. Under each of the k
+ * priors, the score is the mean field value at the endpoints (0..1) minus SEARCH_PRIOR_WEIGHT x
+ * the squared offset from the prediction in that prior's sigmas. FILLS best[0..k) and raw[0..k)
+ * (the mean field value at each best). */
+typedef struct search_prior {
+    rs_pose2_t pred;
+    double sigma_t_m, sigma_r_rad;
+} search_prior_t;
+
+typedef struct search_level {
+    const uint8_t *field;
+    int32_t fw, fh;
+    double ox, oy, res;
+} search_level_t;
+
+static void search(rs_rbpf_t *f, const search_level_t *lv, rs_pose2_t centre, int32_t L, int32_t na,
+                   double astep, const search_prior_t *pr, uint32_t k, const rs_point2f_t *pts,
+                   uint32_t n, rs_pose2_t *best, double *raw)
+{
+    const int32_t side = 2 * L + 1;
+    const double inv_res = 1.0 / lv->res, norm = 1.0 / (255.0 * n);
+    double top[2] = {-INFINITY, -INFINITY};
+    for (uint32_t j = 0; j < k; ++j) {
+        best[j] = centre;
+        raw[j] = 0.0;
+    }
+    for (int32_t a = -na; a <= na; ++a) {
+        const double yaw = centre.yaw_rad + a * astep;
+        const double c = cos(yaw), s = sin(yaw);
+        memset(f->sums, 0, sizeof(uint32_t) * (size_t)side * (size_t)side);
+        for (uint32_t i = 0; i < n; ++i) {
+            double wx = c * pts[i].x_m - s * pts[i].y_m + centre.x_m;
+            double wy = s * pts[i].x_m + c * pts[i].y_m + centre.y_m;
+            int32_t cx = fast_floor((wx - lv->ox) * inv_res), cy = fast_floor((wy - lv->oy) * inv_res);
+            if (cx - L < 0 || cy - L < 0 || cx + L >= lv->fw || cy + L >= lv->fh) continue;
+            const uint8_t *base = lv->field + (size_t)(cy - L) * (size_t)lv->fw + (size_t)(cx - L);
+            for (int32_t dy = 0; dy < side; ++dy) {
+                const uint8_t *row = base + (size_t)dy * (size_t)lv->fw;
+                uint32_t *sum = f->sums + (size_t)dy * (size_t)side;
+                for (int32_t dx = 0; dx < side; ++dx) sum[dx] += row[dx];
+            }
+        }
+        for (uint32_t j = 0; j < k; ++j) {
+            const double inv_t = 1.0 / pr[j].sigma_t_m;
+            const double ea = rs_wrap_angle(yaw - pr[j].pred.yaw_rad) / pr[j].sigma_r_rad;
+            for (int32_t dy = 0; dy < side; ++dy) {
+                const double y = centre.y_m + (dy - L) * lv->res, ey = (y - pr[j].pred.y_m) * inv_t;
+                for (int32_t dx = 0; dx < side; ++dx) {
+                    const double x = centre.x_m + (dx - L) * lv->res, ex = (x - pr[j].pred.x_m) * inv_t;
+                    const double r = f->sums[(size_t)dy * (size_t)side + (size_t)dx] * norm;
+                    const double sc = r - SEARCH_PRIOR_WEIGHT * (ex * ex + ey * ey + ea * ea);
+                    if (sc > top[j]) {
+                        top[j] = sc;
+                        raw[j] = r;
+                        best[j].x_m = x;
+                        best[j].y_m = y;
+                        best[j].yaw_rad = rs_wrap_angle(yaw);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/* Correlative search around the prediction on map m under k (1 or 2) priors sharing one
+ * prediction: exhaustive over 3 sigma of the widest prior (at most SEARCH_LINEAR_M and
+ * SEARCH_ANGULAR_RAD) on the coarse field (two cells, 2 x SEARCH_ANGLE_STEP_RAD), then +-2 cells
+ * and +-1 coarse step around each prior's coarse best on the fine field. FILLS match[0..k) and
+ * raw[0..k) (mean field values, 0..1; 0 and the prediction on an empty map).
+ * O(window cells + angles x beams x offsets). */
+static void pre_search(rs_rbpf_t *f, const rs_lomap_t *m, const search_prior_t *pr, uint32_t k,
+                       const rs_point2f_t *pts, uint32_t n, rs_pose2_t *match, double *raw)
+{
+    const rs_pose2_t pred = pr[0].pred;
+    double lin_m = 0.0, ang_rad = 0.0;
+    for (uint32_t j = 0; j < k; ++j) {
+        match[j] = pred;
+        raw[j] = 0.0;
+        lin_m = fmax(lin_m, fmin(SEARCH_LINEAR_M, 3.0 * pr[j].sigma_t_m));
+        ang_rad = fmax(ang_rad, fmin(SEARCH_ANGULAR_RAD, 3.0 * pr[j].sigma_r_rad));
+    }
+    if (m->min_ix > m->max_ix) {
+        return;
+    }
+    const double res = m->resolution_m, inv_res = 1.0 / res;
+    double reach = 0.0;
+    for (uint32_t i = 0; i < n; ++i) {
+        double r = hypot(pts[i].x_m, pts[i].y_m);
+        if (r > reach) reach = r;
+    }
+    const int32_t margin = (int32_t)ceil((reach + lin_m) * inv_res) + FIELD_LEVELS + 4;
+    const int32_t pcx = rs_lomap_cell_x(m, pred.x_m), pcy = rs_lomap_cell_y(m, pred.y_m);
+    int32_t x0 = pcx - margin, x1 = pcx + margin, y0 = pcy - margin, y1 = pcy + margin;
+    if (x0 < m->min_ix - FIELD_LEVELS) x0 = m->min_ix - FIELD_LEVELS;
+    if (y0 < m->min_iy - FIELD_LEVELS) y0 = m->min_iy - FIELD_LEVELS;
+    if (x1 > m->max_ix + FIELD_LEVELS) x1 = m->max_ix + FIELD_LEVELS;
+    if (y1 > m->max_iy + FIELD_LEVELS) y1 = m->max_iy + FIELD_LEVELS;
+    if (x0 < 0) x0 = 0;
+    if (y0 < 0) y0 = 0;
+    if (x1 >= (int32_t)m->width) x1 = (int32_t)m->width - 1;
+    if (y1 >= (int32_t)m->height) y1 = (int32_t)m->height - 1;
+    if (x1 - x0 < 8 || y1 - y0 < 8) {
+        return;
+    }
+    const int32_t ww = x1 - x0 + 1, wh = y1 - y0 + 1;
+    build_field(f, m, x0, y0, ww, wh);
+    const double ox = m->origin_x_m + x0 * res, oy = m->origin_y_m + y0 * res;
+    const search_level_t coarse = {f->coarse, ww / 2, wh / 2, ox, oy, 2.0 * res};
+    const search_level_t fine = {f->field, ww, wh, ox, oy, res};
+    const double astep = 2.0 * SEARCH_ANGLE_STEP_RAD;
+    const int32_t na = (int32_t)ceil(ang_rad / astep);
+    const int32_t lc = (int32_t)ceil(lin_m / (2.0 * res));
+    rs_pose2_t c[2];
+    double craw[2];
+    search(f, &coarse, pred, lc, na, astep, pr, k, pts, n, c, craw);
+    for (uint32_t j = 0; j < k; ++j) {
+        search(f, &fine, c[j], 2, 2, 0.5 * astep, &pr[j], 1, pts, n, &match[j], &raw[j]);
+    }
 }
 
 static void to_world(rs_pose2_t p, const rs_point2f_t *pts, uint32_t n, rs_point2f_t *out)
@@ -364,7 +590,8 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     RS_VERIFY(first || in->stamp_us >= f->last_stamp_us, RS_ERR_TIME);
 
     rs_pose2_t step = rs_pose_identity();
-    if (!first && in->has_odom && f->last_has_odom) {
+    const uint32_t odom_step = !first && in->has_odom && f->last_has_odom;
+    if (odom_step) {
         step = rs_pose_between(f->last_odom, in->odom);
     }
     const double linear = f->linear_m + hypot(step.x_m, step.y_m);
@@ -378,31 +605,6 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     f->last_odom = in->odom;
     f->last_has_odom = in->has_odom;
     memset(res, 0, sizeof *res);
-    if (first) {
-        rs_pose2_t start = in->has_odom ? in->odom : rs_pose_identity();
-        for (uint32_t i = 0; i < f->n; ++i) {
-            f->p[i].pose = start;
-            rs_lomap_centre(&f->p[i].map, start.x_m, start.y_m);
-        }
-    } else {
-        for (uint32_t i = 0; i < f->n; ++i) {
-            f->p[i].pose = draw_from_motion(f, f->p[i].pose, step);
-        }
-    }
-    if (!update) {
-        f->linear_m = linear;
-        f->angular_rad = angular;
-        /* Anchored by the odometry since the node, not by the best particle's noisy sample. */
-        const particle_t *b = &f->p[f->best];
-        res->node_index = f->num_nodes - 1u;
-        res->pose_in_node = rs_pose_between(f->node_odom, in->odom);
-        res->pose = rs_pose_compose(b->traj[f->num_nodes - 1u], res->pose_in_node);
-        res->match_score = f->last_score;
-        return 0;
-    }
-    f->linear_m = 0.0;
-    f->angular_rad = 0.0;
-
     const uint32_t n = in->num_points;
     const double free_step = FREE_CELL_RATIO * f->rc.resolution_m;
     for (uint32_t k = 0; k < n; ++k) {
@@ -411,6 +613,82 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
         f->probe[k].x_m = (float)(in->points[k].x_m * t);
         f->probe[k].y_m = (float)(in->points[k].y_m * t);
     }
+    if (first) {
+        rs_pose2_t start = in->has_odom ? in->odom : rs_pose_identity();
+        f->track = start;
+        for (uint32_t i = 0; i < f->n; ++i) {
+            f->p[i].pose = start;
+            rs_lomap_centre(&f->p[i].map, start.x_m, start.y_m);
+        }
+    } else {
+        /* Every scan: the pre-search on the best particle's map corrects the odometry step;
+         * every particle then moves by the corrected step, with the motion model's noise shrunk
+         * by MATCHED_NOISE_SCALE (a matched step is far better than the odometry). */
+        const particle_t *b = &f->p[f->best];
+        const rs_pose2_t pred = rs_pose_compose(f->track, step);
+        uint32_t ns = 0;
+        for (uint32_t k = 0; k < n; ++k) {
+            const rs_point2f_t q = in->points[k];
+            if (ns == 0u || hypot(q.x_m - f->sparse[ns - 1u].x_m, q.y_m - f->sparse[ns - 1u].y_m) >=
+                                SEARCH_SPACING_M) {
+                f->sparse[ns++] = q;
+            }
+        }
+        /* Two priors: the odometry's (sigmas growing with the step) and one WEAK_PRIOR_SCALE times
+         * wider for its heavy tail. When their matches disagree, alternate particles take the
+         * wide one: the weights of the next updates decide. */
+        search_prior_t pr[2] = {{pred, SEARCH_LINEAR_M / 3.0, SEARCH_ANGULAR_RAD / 3.0},
+                                {pred, SEARCH_LINEAR_M, SEARCH_ANGULAR_RAD}};
+        if (odom_step) {
+            const double dt = hypot(step.x_m, step.y_m), dr = fabs(step.yaw_rad);
+            pr[0].sigma_t_m = SIGMA_T0_M + SIGMA_T_PER_M * dt;
+            pr[0].sigma_r_rad = SIGMA_R0_RAD + SIGMA_R_PER_RAD * dr + SIGMA_R_PER_M * dt;
+            pr[1].sigma_t_m = WEAK_PRIOR_SCALE * pr[0].sigma_t_m;
+            pr[1].sigma_r_rad = WEAK_PRIOR_SCALE * pr[0].sigma_r_rad;
+        }
+        rs_pose2_t match[2];
+        double raw[2];
+        f->searches++;
+        pre_search(f, &b->map, pr, 2u, f->sparse, ns, match, raw);
+        uint32_t ok[2];
+        for (uint32_t j = 0; j < 2u; ++j) {
+            ok[j] = raw[j] >= SEARCH_MIN_SCORE;
+            rs_pose2_t climbed = match[j];
+            if (!ok[j]) {
+                match[j] = pred;
+            } else if (!update && hill_climb(f, &b->map, &climbed, in->points, n) > f->rc.minimum_score) {
+                match[j] = climbed;
+            }
+        }
+        const rs_pose2_t d = rs_pose_between(match[0], match[1]);
+        const uint32_t split = ok[1] && (hypot(d.x_m, d.y_m) > SPLIT_LINEAR_M ||
+                                         fabs(d.yaw_rad) > SPLIT_ANGULAR_RAD);
+        f->corrections += ok[0];
+        f->splits += split;
+        const rs_pose2_t mstep[2] = {rs_pose_between(f->track, match[0]),
+                                     rs_pose_between(f->track, match[1])};
+        /* An unmatched step is the odometry's: gmapping's full motion noise. */
+        const double scale[2] = {ok[0] ? MATCHED_NOISE_SCALE : 1.0, MATCHED_NOISE_SCALE};
+        for (uint32_t i = 0; i < f->n; ++i) {
+            const uint32_t j = split && (i & 1u);
+            f->p[i].pose = draw_from_motion(f, f->p[i].pose, mstep[j], scale[j]);
+        }
+        f->track = ok[1] && raw[1] > raw[0] + SWITCH_MIN_GAIN ? match[1] : match[0];
+    }
+    if (!update) {
+        f->linear_m = linear;
+        f->angular_rad = angular;
+        /* The tracked pose, anchored to the best particle's last node. */
+        const particle_t *b = &f->p[f->best];
+        res->node_index = f->num_nodes - 1u;
+        res->pose = f->track;
+        res->pose_in_node = rs_pose_between(b->traj[f->num_nodes - 1u], f->track);
+        res->match_score = f->last_score;
+        return 0;
+    }
+    f->linear_m = 0.0;
+    f->angular_rad = 0.0;
+
     double best_score = 0.0;
     if (!first) {
         for (uint32_t i = 0; i < f->n; ++i) {
@@ -430,11 +708,11 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
             resample(f);
         }
         f->best = best_particle(f);
-        best_score = evaluate(f, &f->p[f->best].map, f->p[f->best].pose, in->points, n, NULL);
+        f->track = f->p[f->best].pose;
+        best_score = evaluate(f, &f->p[f->best].map, f->track, in->points, n, NULL);
     }
     const uint32_t idx = f->num_nodes++;
     f->stamps[idx] = in->stamp_us;
-    f->node_odom = in->odom;
     for (uint32_t i = 0; i < f->n; ++i) {
         particle_t *p = &f->p[i];
         to_world(p->pose, in->points, n, f->world);
@@ -503,6 +781,14 @@ double rs_rbpf_neff(const rs_rbpf_t *f) { return f->neff; }
 uint32_t rs_rbpf_resamples(const rs_rbpf_t *f) { return f->resamples; }
 
 uint32_t rs_rbpf_best(const rs_rbpf_t *f) { return f->best; }
+
+void rs_rbpf_search_counts(const rs_rbpf_t *f, uint32_t *searches, uint32_t *matched,
+                           uint32_t *splits)
+{
+    if (searches != NULL) *searches = f->searches;
+    if (matched != NULL) *matched = f->corrections;
+    if (splits != NULL) *splits = f->splits;
+}
 
 rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *pose)
 {

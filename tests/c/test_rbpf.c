@@ -1,6 +1,7 @@
 /* RBPF front-end through the internal contract: tracking on a synthetic loop with drifting
  * odometry, the motion model's spread, selective resampling, seeded determinism, no heap after
- * init, arena/time/capacity refusals, anchoring of motion-filtered scans. */
+ * init, arena/time/capacity refusals, anchoring of motion-filtered scans, odometry errors beyond the
+ * hill climbing's reach, stale odometry samples. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -316,6 +317,85 @@ static void test_rbpf_refuses_updates_when_node_pool_full(void **state)
     run_close(&r);
 }
 
+/* Scans 0.8 m apart whose odometry steps are off by 0.6 m and 40 degrees every sixth scan (a
+ * mis-paired odometry sample): far beyond the hill climbing's basin, within the wide prior's
+ * windows. Every scan's pose stays on the truth; the jumps go to the wide prior's match. */
+static void test_rbpf_pre_search_absorbs_large_odometry_errors(void **state)
+{
+    (void)state;
+    enum { N = 30 };
+    fe_make_run(g_frames, N, 0.8, 8, 0.0);
+    const rs_pose2_t jump = {0.5, -0.3, 40.0 * RS_PI / 180.0};
+    rs_pose2_t odom = g_frames[0].odom, prev = g_frames[0].odom;
+    for (uint32_t k = 1; k < N; ++k) {
+        rs_pose2_t step = rs_pose_between(prev, g_frames[k].odom);
+        prev = g_frames[k].odom;
+        odom = rs_pose_compose(odom, k % 6u == 3u ? rs_pose_compose(step, jump) : step);
+        g_frames[k].odom = odom;
+    }
+    assert_true(fe_odom_max_error(g_frames, N) > 2.0);
+    rs_config_t cfg = test_config(10, 2);
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    double worst_m = 0.0, worst_rad = 0.0;
+    for (uint32_t k = 0; k < N; ++k) {
+        rs_frontend_input_t in = fe_input(&g_frames[k], 1);
+        rs_scan_result_t res;
+        rs_status_t st = rs_rbpf_add(r.f, &in, &res);
+        assert_true(st == 0 || st == 1);
+        const rs_pose2_t t = g_frames[k].truth;
+        worst_m = fmax(worst_m, hypot(res.pose.x_m - t.x_m, res.pose.y_m - t.y_m));
+        worst_rad = fmax(worst_rad, fabs(rs_wrap_angle(res.pose.yaw_rad - t.yaw_rad)));
+    }
+    assert_true(worst_m < 0.1);
+    assert_true(worst_rad < 0.03);
+    uint32_t searches, matched, splits;
+    rs_rbpf_search_counts(r.f, &searches, &matched, &splits);
+    assert_int_equal(searches, N - 1u); /* every scan after the first */
+    assert_true(matched >= N - 1u - 5u); /* all but the five jumps under the odometry's prior */
+    assert_true(splits >= 5u);
+    run_close(&r);
+}
+
+/* Every fifth scan's odometry is stale (a repeat of the previous sample) while the robot moved
+ * 0.3 m: the odometry's prior holds the match near the prediction, the wide one finds the truth.
+ * The tracked pose of such a motion-filtered scan must follow the wide match (kept on the
+ * odometry's match, every one is about 0.3 m off). */
+static void test_rbpf_stale_odometry_scan_follows_the_wide_match(void **state)
+{
+    (void)state;
+    enum { N = 40 };
+    fe_make_run(g_frames, N, 0.3, 5, 0.0);
+    for (uint32_t k = 2; k < N; k += 5u) {
+        g_frames[k].odom = g_frames[k - 1u].odom; /* the next scan's odometry catches up */
+    }
+    rs_config_t cfg = test_config(10, 3);
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    double worst_stale_m = 0.0;
+    uint32_t stale_filtered = 0, stale_close = 0;
+    for (uint32_t k = 0; k < N; ++k) {
+        rs_frontend_input_t in = fe_input(&g_frames[k], 1);
+        rs_scan_result_t res;
+        rs_status_t st = rs_rbpf_add(r.f, &in, &res);
+        assert_true(st == 0 || st == 1);
+        if (k % 5u == 2u && st == 0) {
+            const rs_pose2_t t = g_frames[k].truth;
+            const double e = hypot(res.pose.x_m - t.x_m, res.pose.y_m - t.y_m);
+            worst_stale_m = fmax(worst_stale_m, e);
+            stale_filtered++;
+            stale_close += e < 0.08;
+        }
+    }
+    assert_true(stale_filtered >= 5u);
+    assert_true(2u * stale_close >= stale_filtered); /* the map of the first scans is thin */
+    assert_true(worst_stale_m < 0.35);
+    uint32_t splits;
+    rs_rbpf_search_counts(r.f, NULL, NULL, &splits);
+    assert_true(splits >= stale_close);
+    run_close(&r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -327,6 +407,8 @@ int main(void)
         cmocka_unit_test(test_rbpf_memory_grows_per_particle_and_refuses_short_arena),
         cmocka_unit_test(test_rbpf_refuses_time_going_backwards_and_keeps_state),
         cmocka_unit_test(test_rbpf_refuses_updates_when_node_pool_full),
+        cmocka_unit_test(test_rbpf_pre_search_absorbs_large_odometry_errors),
+        cmocka_unit_test(test_rbpf_stale_odometry_scan_follows_the_wide_match),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -14,6 +14,11 @@ uint32_t rs_rbpf_resamples(const rs_rbpf_t *f);
 /* Index of the particle whose poses are the node list (highest accumulated log-likelihood). */
 uint32_t rs_rbpf_best(const rs_rbpf_t *f);
 
+/* Pre-search figures so far: scans searched, matches accepted (the odometry's prior), and
+ * splits (the wide prior's match taken by alternate particles). Any pointer may be NULL. */
+void rs_rbpf_search_counts(const rs_rbpf_t *f, uint32_t *searches, uint32_t *matched,
+                           uint32_t *splits);
+
 /* Current pose of particle i; RS_ERR_INVALID_ARG for i out of range. */
 rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *pose);
 

@@ -5,7 +5,7 @@
 # steps are long, so a prediction error is worth less than the scan's own evidence. The odometry
 # edges of the pose graph are weaker in rotation than the defaults (sigma 2.9 degrees instead of 1.3).
 # The final sweep matches every node the loop-closure sampler skipped once the whole trajectory is
-# known.
+# known. The RBPF front-end's maps must span these buildings (seattle reaches 50 m from its start).
 sensor: sick-lms-radish
 parameters:
   ceres_scan_matcher.translation_anchor: 0
@@ -17,3 +17,4 @@ parameters:
   optimization_problem.odometry_rotation_weight: 400
   constraint_builder.chain_half_length: 15
   constraint_builder.final_sweep: 1
+  rbpf.map_size: 2400
