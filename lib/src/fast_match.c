@@ -159,6 +159,66 @@ static double reach_of(const rs_point2f_t *p, uint32_t n)
     return sqrt(m);
 }
 
+uint32_t rs_bnb_search_offsets(rs_bnb_scratch_t *scr, int32_t lin, int32_t top, rs_bnb_bound_fn bound,
+                               const void *ctx, float *best, rs_bnb_candidate_t *winner)
+{
+    rs_bnb_candidate_t *cand = scr->candidates;
+    const int32_t top_w = 1 << top;
+    uint32_t found = 0;
+    /* Roots: boxes of top_w offsets covering [-lin, lin]^2, sorted by bound (best last). */
+    uint32_t nc = 0;
+    for (int32_t dy = -lin; dy <= lin; dy += top_w) {
+        for (int32_t dx = -lin; dx <= lin; dx += top_w) {
+            float sc = bound(ctx, top, dx, dy);
+            if (sc <= *best) continue;
+            rs_bnb_candidate_t cd = {dx, dy, top, sc};
+            uint32_t j = nc++;
+            while (j > 0 && cand[j - 1].score > sc) { cand[j] = cand[j - 1]; --j; }
+            cand[j] = cd;
+        }
+    }
+    /* Depth-first, best child first: pop from the end. */
+    while (nc > 0) {
+        rs_bnb_candidate_t cd = cand[--nc];
+        if (cd.score <= *best) continue;
+        if (cd.level == 0) {
+            *best = cd.score;
+            *winner = cd;
+            found = 1;
+            continue;
+        }
+        int32_t lvl = cd.level - 1, half = 1 << lvl;
+        rs_bnb_candidate_t kids[4];
+        uint32_t nk = 0;
+        for (int32_t q = 0; q < 4; ++q) {
+            int32_t dx = cd.dx + (q & 1) * half, dy = cd.dy + (q >> 1) * half;
+            if (dx > lin || dy > lin) continue;
+            float sc = bound(ctx, lvl, dx, dy);
+            if (sc <= *best) continue;
+            rs_bnb_candidate_t kd = {dx, dy, lvl, sc};
+            uint32_t j = nk++;
+            while (j > 0 && kids[j - 1].score > sc) { kids[j] = kids[j - 1]; --j; }
+            kids[j] = kd;
+        }
+        RS_ASSERT(nc + nk <= scr->max_candidates);
+        for (uint32_t q = 0; q < nk; ++q) cand[nc++] = kids[q];
+    }
+    return found;
+}
+
+typedef struct grid_bound_ctx {
+    const rs_grid8_t *g;
+    const int32_t *cells;
+    const int32_t *bbox;
+    uint32_t n;
+} grid_bound_ctx_t;
+
+static float grid_bound(const void *ctx, int32_t level, int32_t dx, int32_t dy)
+{
+    const grid_bound_ctx_t *c = ctx;
+    return score_level(c->g, c->cells, c->bbox, c->n, level, dx, dy);
+}
+
 rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, uint32_t n, rs_pose2_t prior,
                              float linear_window_m, float angular_window_rad, float min_score,
                              rs_bnb_scratch_t *scr)
@@ -172,13 +232,11 @@ rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, ui
     const int32_t lin = (int32_t)ceil(linear_window_m / res);
     int32_t top = 0;
     while (top < (int32_t)g->levels && (1 << (top + 1)) <= 2 * lin + 1) ++top;
-    const int32_t top_w = 1 << top;
     double reach = reach_of(points, n);
     double step = rs_angular_step(res, reach < 10.0 ? reach : 10.0);
     int32_t nang = (int32_t)ceil(angular_window_rad / step);
     if (nang > 0) step = angular_window_rad / nang;
     float best = min_score;
-    rs_bnb_candidate_t *cand = scr->candidates;
     /* Angles from the prior outward, so a good early best prunes the rest. */
     for (int32_t k = 0; k <= 2 * nang; ++k) {
         int32_t a = (k & 1) ? (k + 1) / 2 : -(k / 2);
@@ -198,46 +256,14 @@ rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, ui
             if (x > bbox[2]) bbox[2] = x;
             if (y > bbox[3]) bbox[3] = y;
         }
-        /* Roots: boxes of top_w cells covering [-lin, lin]^2, sorted by bound (best last). */
-        uint32_t nc = 0;
-        for (int32_t dy = -lin; dy <= lin; dy += top_w) {
-            for (int32_t dx = -lin; dx <= lin; dx += top_w) {
-                float sc = score_level(g, scr->cells, bbox, n, top, dx, dy);
-                if (sc <= best) continue;
-                rs_bnb_candidate_t cd = {dx, dy, top, sc};
-                uint32_t j = nc++;
-                while (j > 0 && cand[j - 1].score > sc) { cand[j] = cand[j - 1]; --j; }
-                cand[j] = cd;
-            }
-        }
-        /* Depth-first, best child first: pop from the end. */
-        while (nc > 0) {
-            rs_bnb_candidate_t cd = cand[--nc];
-            if (cd.score <= best) continue;
-            if (cd.level == 0) {
-                best = cd.score;
-                result.found = 1;
-                result.score = cd.score;
-                result.pose.x_m = prior.x_m + cd.dx * res;
-                result.pose.y_m = prior.y_m + cd.dy * res;
-                result.pose.yaw_rad = rs_wrap_angle(yaw);
-                continue;
-            }
-            int32_t lvl = cd.level - 1, half = 1 << lvl;
-            rs_bnb_candidate_t kids[4];
-            uint32_t nk = 0;
-            for (int32_t q = 0; q < 4; ++q) {
-                int32_t dx = cd.dx + (q & 1) * half, dy = cd.dy + (q >> 1) * half;
-                if (dx > lin || dy > lin) continue;
-                float sc = score_level(g, scr->cells, bbox, n, lvl, dx, dy);
-                if (sc <= best) continue;
-                rs_bnb_candidate_t kd = {dx, dy, lvl, sc};
-                uint32_t j = nk++;
-                while (j > 0 && kids[j - 1].score > sc) { kids[j] = kids[j - 1]; --j; }
-                kids[j] = kd;
-            }
-            RS_ASSERT(nc + nk <= scr->max_candidates);
-            for (uint32_t q = 0; q < nk; ++q) cand[nc++] = kids[q];
+        const grid_bound_ctx_t ctx = {g, scr->cells, bbox, n};
+        rs_bnb_candidate_t win;
+        if (rs_bnb_search_offsets(scr, lin, top, grid_bound, &ctx, &best, &win)) {
+            result.found = 1;
+            result.score = win.score;
+            result.pose.x_m = prior.x_m + win.dx * res;
+            result.pose.y_m = prior.y_m + win.dy * res;
+            result.pose.yaw_rad = rs_wrap_angle(yaw);
         }
     }
     return result;

@@ -77,6 +77,25 @@ static uint32_t sum_at(const uint8_t *pl, const int32_t *idx, uint32_t m, int32_
     return sum;
 }
 
+typedef struct field_bound_ctx {
+    const rs_grid8_t *f;
+    const uint8_t *stack;
+    const int32_t *idx;
+    uint32_t m;
+    float norm;
+    double wt_cell;
+    double rot_term;
+} field_bound_ctx_t;
+
+/* One lookup per point at the box's level, times the penalty's largest value over the box. */
+static float field_bound(const void *ctx, int32_t level, int32_t dx, int32_t dy)
+{
+    const field_bound_ctx_t *c = ctx;
+    const int32_t w = (int32_t)c->f->width;
+    return (float)sum_at(plane(c->f, c->stack, (uint32_t)level), c->idx, c->m, dy * w + dx) * c->norm *
+           box_penalty(c->wt_cell, c->rot_term, dx, dy, 1 << level);
+}
+
 rs_bnb_result_t rs_field_match(const rs_grid8_t *f, const uint8_t *stack, uint32_t levels,
                                const rs_point2f_t *points, uint32_t n, rs_pose2_t prior,
                                float linear_window_m, float angular_window_rad, double step,
@@ -89,14 +108,13 @@ rs_bnb_result_t rs_field_match(const rs_grid8_t *f, const uint8_t *stack, uint32
     const double inv = 1.0 / res;
     const int32_t w = (int32_t)f->width, h = (int32_t)f->height;
     const int32_t lin = (int32_t)ceil(linear_window_m / res);
-    const int32_t top = (int32_t)levels, top_w = 1 << top;
+    const int32_t top = (int32_t)levels;
     int32_t nang = (int32_t)ceil(angular_window_rad / step);
     if (nang > 0) step = angular_window_rad / nang;
     const double wt_cell = (double)translation_cost_weight * res;
     const float norm = 1.0f / (255.0f * (float)n);
     float best = 0.0f;
     int32_t *idx = scr->cells;
-    rs_bnb_candidate_t *cand = scr->candidates;
     /* Angles from the prior outward, so a good early best prunes the rest. */
     for (int32_t k = 0; k <= 2 * nang; ++k) {
         const int32_t a = (k & 1) ? (k + 1) / 2 : -(k / 2);
@@ -114,49 +132,14 @@ rs_bnb_result_t rs_field_match(const rs_grid8_t *f, const uint8_t *stack, uint32
             idx[m++] = (int32_t)fy * w + (int32_t)fx;
         }
         if (m == 0) continue;
-        /* Roots: boxes of top_w offsets covering [-lin, lin]^2, sorted by bound (best last). */
-        const uint8_t *root_plane = plane(f, stack, (uint32_t)top);
-        uint32_t nc = 0;
-        for (int32_t dy = -lin; dy <= lin; dy += top_w) {
-            for (int32_t dx = -lin; dx <= lin; dx += top_w) {
-                float sc = (float)sum_at(root_plane, idx, m, dy * w + dx) * norm *
-                           box_penalty(wt_cell, rot_term, dx, dy, top_w);
-                if (sc <= best) continue;
-                rs_bnb_candidate_t cd = {dx, dy, top, sc};
-                uint32_t j = nc++;
-                while (j > 0 && cand[j - 1].score > sc) { cand[j] = cand[j - 1]; --j; }
-                cand[j] = cd;
-            }
-        }
-        /* Depth-first, best child first: pop from the end. */
-        while (nc > 0) {
-            rs_bnb_candidate_t cd = cand[--nc];
-            if (cd.score <= best) continue;
-            if (cd.level == 0) {
-                best = cd.score;
-                result.found = 1;
-                result.score = cd.score;
-                result.pose.x_m = prior.x_m + cd.dx * res;
-                result.pose.y_m = prior.y_m + cd.dy * res;
-                result.pose.yaw_rad = rs_wrap_angle(yaw);
-                continue;
-            }
-            const int32_t lvl = cd.level - 1, half = 1 << lvl;
-            const uint8_t *pl = plane(f, stack, (uint32_t)lvl);
-            rs_bnb_candidate_t kids[4];
-            uint32_t nk = 0;
-            for (int32_t q = 0; q < 4; ++q) {
-                int32_t dx = cd.dx + (q & 1) * half, dy = cd.dy + (q >> 1) * half;
-                if (dx > lin || dy > lin) continue;
-                float sc = (float)sum_at(pl, idx, m, dy * w + dx) * norm * box_penalty(wt_cell, rot_term, dx, dy, half);
-                if (sc <= best) continue;
-                rs_bnb_candidate_t kd = {dx, dy, lvl, sc};
-                uint32_t j = nk++;
-                while (j > 0 && kids[j - 1].score > sc) { kids[j] = kids[j - 1]; --j; }
-                kids[j] = kd;
-            }
-            RS_ASSERT(nc + nk <= scr->max_candidates);
-            for (uint32_t q = 0; q < nk; ++q) cand[nc++] = kids[q];
+        const field_bound_ctx_t ctx = {f, stack, idx, m, norm, wt_cell, rot_term};
+        rs_bnb_candidate_t win;
+        if (rs_bnb_search_offsets(scr, lin, top, field_bound, &ctx, &best, &win)) {
+            result.found = 1;
+            result.score = win.score;
+            result.pose.x_m = prior.x_m + win.dx * res;
+            result.pose.y_m = prior.y_m + win.dy * res;
+            result.pose.yaw_rad = rs_wrap_angle(yaw);
         }
     }
     return result;

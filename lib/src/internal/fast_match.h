@@ -57,6 +57,16 @@ typedef struct rs_bnb_scratch {
 rs_status_t rs_bnb_scratch_init(rs_bnb_scratch_t *s, uint32_t max_points, uint32_t levels,
                                 float linear_window_m, float resolution_m, rs_arena_t *arena);
 
+/* Upper bound (exact at level 0) of the score over the box of 2^level x 2^level offsets from
+ * (dx, dy); ctx is the caller's. */
+typedef float (*rs_bnb_bound_fn)(const void *ctx, int32_t level, int32_t dx, int32_t dy);
+
+/* Depth-first branch-and-bound over the cell offsets [-lin, lin]^2 of one rotation, from root boxes
+ * of 2^top offsets, best child first. Raises *best and returns 1 with *winner (level 0) when an
+ * offset scores above *best; returns 0 and leaves both when none does. Uses scr->candidates. */
+uint32_t rs_bnb_search_offsets(rs_bnb_scratch_t *scr, int32_t lin, int32_t top, rs_bnb_bound_fn bound,
+                               const void *ctx, float *best, rs_bnb_candidate_t *winner);
+
 typedef struct rs_bnb_result {
     rs_pose2_t pose; /* robot pose in the submap's world frame */
     float score;
