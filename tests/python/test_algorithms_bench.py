@@ -52,3 +52,16 @@ def test_front_end_spaces_load_with_their_algorithm(name: str, algorithm: int, d
     assert space.fixed == {"algorithm": algorithm}
     assert space.dim == dim
     assert all(n.startswith(name + ".") or n in ("max_range", "min_range") for n in space.names)
+
+
+def test_growth_capacities_cover_the_tour_and_the_world() -> None:
+    from rangeslam.bench_algorithms import growth_params
+
+    g = growth_params("graph", 13314, 65.3)
+    assert g["capacity.max_nodes"] >= 13314 and g["capacity.max_stored_points"] >= 13314 * 360
+    h = growth_params("hector", 13314, 65.3)
+    assert h["capacity.max_nodes"] >= 13314                      # hector keeps every scan
+    assert h["hector.map_size"] % 64 == 0 and h["hector.map_size"] * 0.025 >= 65.3
+    r = growth_params("rbpf", 529, 11.6)
+    assert r["rbpf.map_size"] % 64 == 0 and r["rbpf.map_size"] * 0.05 >= 11.6
+    assert growth_params("rbpf", 13314, 200.0)["rbpf.map_size"] == 2400  # capped: 30 maps of it fit

@@ -24,6 +24,22 @@ def test_floorplans_are_deterministic_and_sized() -> None:
         floorplan.generate("castle", 1)
 
 
+def test_offices_built_to_a_floor_area() -> None:
+    default = floorplan.generate("office", 1)
+    for area in (400.0, 1400.0, 2000.0):
+        plan = floorplan.generate("office", 1, area_m2=area)
+        assert abs(plan.floor_area_m2 - area) / area < 0.05  # the footprint snaps to the 5 cm grid
+        assert len(plan.doors) >= len(plan.rooms) - 1
+    big = floorplan.generate("office", 1, area_m2=2000.0)
+    assert len(big.rooms) > len(default.rooms)
+    # asking for no area keeps every existing plan as it was
+    np.testing.assert_array_equal(floorplan.generate("office", 1).walls.grid, default.walls.grid)
+    with pytest.raises(InputError, match="outside"):
+        floorplan.generate("office", 1, area_m2=50.0)
+    with pytest.raises(InputError, match="only be asked of an office"):
+        floorplan.generate("apartment", 1, area_m2=100.0)
+
+
 def test_furniture_is_in_the_full_world_only() -> None:
     plan = floorplan.generate("apartment", 4, furniture=True)
     walls = plan.walls.grid == 100

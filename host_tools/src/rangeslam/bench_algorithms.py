@@ -43,6 +43,23 @@ SIZE_SWEEP: dict[str, tuple[str, tuple[float, ...]]] = {
     "hector": ("hector.map_size", (1024, 2048, 4096)),
     "rbpf": ("rbpf.map_size", (800, 1600, 2400)),
 }
+# How time and memory grow with the building: procedural floors from a flat to a large office,
+# one LiDAR tour of every room each, capacities sized to the tour (what a robot would reserve).
+GROWTH_WORLDS: tuple[str, ...] = ("procedural:apartment:1", "procedural:office:1:400", "procedural:office:1:800",
+                                  "procedural:office:1:1400", "procedural:office:1:2000")
+
+
+def growth_params(algorithm: str, scans: int, extent_m: float) -> dict[str, float]:
+    """Capacities for a tour of `scans` scans in a world `extent_m` across (longest side)."""
+    if algorithm == "graph":
+        return {"capacity.max_nodes": scans + 16, "capacity.max_constraints": 4 * scans + 64,
+                "capacity.max_stored_points": 400 * scans}
+    cells = 64 * int(np.ceil((extent_m + 10.0) / (0.025 if algorithm == "hector" else 0.05) / 64.0))
+    if algorithm == "hector":  # hector keeps every scan as a node
+        return {"hector.map_size": cells, "capacity.max_nodes": scans + 16}
+    return {"rbpf.map_size": min(cells, 2400)}
+
+
 THRESHOLD_SWEEP: dict[str, tuple[str, tuple[float, ...]]] = {
     "graph": ("motion_filter.max_distance_meters", (0.05, 0.1, 0.2, 0.4)),
     "hector": ("hector.map_update_distance_thresh", (0.1, 0.2, 0.4, 0.8)),
@@ -55,8 +72,58 @@ EPILOG = """examples:
   python -m rangeslam.bench_algorithms --out /tmp/b --algorithms hector,rbpf --no-sweeps
 Radish logs come from $RANGESLAM_SHARED_DATA/radish (skipped with a note when absent); simulated
 logs are made by `rangeslam sim` in OUT/sim. Writes OUT/results.json, OUT/table.txt and the plots
-OUT/size_growth.png and OUT/threshold_sweep.png.
+OUT/size_growth.png, OUT/threshold_sweep.png and OUT/floor_growth.png (time, memory and map error
+against the floor area of procedural floors from 50 to 2000 m^2; not with --quick or --no-sweeps).
 """
+
+
+def growth_datasets(out: Path) -> tuple[list[tuple[str, Path, Path, float, int, float]], list[str]]:
+    """(name, log, gt, floor area m^2, scans, extent m) per growth world, simulating what is missing."""
+    found, notes = [], []
+    for spec in GROWTH_WORLDS:
+        name = "floor-" + spec.split(":", 1)[1].replace(":", "-")
+        sim_dir = out / "sim" / name
+        if not (sim_dir / "log.carmen").is_file():
+            try:
+                cli("sim", "--world", spec, "--sensor", "lidar", "--out", str(sim_dir), "--seed", "1", "--quiet")
+            except RangeslamError as exc:
+                notes.append(f"skipped {name}: {exc}")
+                continue
+        meta = json.loads((sim_dir / "meta.json").read_text())
+        area = float(meta["world_info"]["floor_area_m2"])
+        res = map_resolution(sim_dir / "gt_walls.yaml")
+        cells = read_pgm(sim_dir / "gt_walls.pgm")
+        found.append((name, sim_dir / "log.carmen", sim_dir / "gt_walls.yaml", area, int(meta["scans"]),
+                      res * max(cells.shape)))
+    return found, notes
+
+
+def plot_growth(rows: list[Row], areas: dict[str, float], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    for alg in ALGORITHMS:
+        mine = sorted((r for r in rows if r.algorithm == alg and r.dataset in areas and r.error is None),
+                      key=lambda r: areas[r.dataset])
+        if not mine:
+            continue
+        xs = [areas[r.dataset] for r in mine]
+        for ax, ys in zip(axes, ([r.wall_time_s for r in mine], [(r.arena_bytes or 0) / 1e6 for r in mine],
+                                 [r.chamfer_mean_m for r in mine])):
+            ax.plot(xs, ys, "o-", label=alg)
+    for ax, lab in zip(axes, ("wall time (s)", "arena (MB)", "Chamfer mean (m)")):
+        ax.set_xlabel("floor area (m²)")
+        ax.set_ylabel(lab)
+        ax.set_xscale("log")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.suptitle("growth with the building: procedural floors, one LiDAR tour each")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 @dataclass
@@ -260,23 +327,38 @@ def main(argv: list[str] | None = None) -> int:
                 for a in algs:
                     key, values = sweeps[a]
                     jobs += [(a, name0, log0, gt0, {key: v}) for v in values]
+        growth: list[tuple[str, Path, Path, float, int, float]] = []
+        if not args.no_sweeps and not args.quick:
+            growth, gnotes = growth_datasets(args.out)
+            notes += gnotes
+        growth_jobs = [(a, name, log, gt, growth_params(a, scans, extent))
+                       for name, log, gt, _area, scans, extent in growth for a in algs]
         rows: list[Row] = []
-        for a, name, log, gt, params in tqdm(jobs, desc="bench-algorithms", unit="run"):
+        for a, name, log, gt, params in tqdm(jobs + growth_jobs, desc="bench-algorithms", unit="run"):
             rows.append(run_one(a, name, log, gt, params, work))
+        growth_names = {g[0] for g in growth}
     except RangeslamError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     main_rows = [r for r in rows if not r.params]
+    growth_rows = [r for r in rows if r.dataset in growth_names]
+    rows_sweep = [r for r in rows if r.params and r.dataset not in growth_names]
     text = table(main_rows)
     if not args.no_sweeps:
         text += "\n\nmap size and update threshold sweeps on " + name0 + ":\n"
-        text += table([r for r in rows if r.params], with_params=True)
-        plot_sweeps([r for r in rows if any(k == SIZE_SWEEP[r.algorithm][0] for k in r.params)], SIZE_SWEEP,
+        text += table(rows_sweep, with_params=True)
+        plot_sweeps([r for r in rows_sweep if any(k == SIZE_SWEEP[r.algorithm][0] for k in r.params)], SIZE_SWEEP,
                     ("wall_time_s", "arena_bytes"), args.out / "size_growth.png",
                     f"time and memory against map size ({name0})")
-        plot_sweeps([r for r in rows if any(k == THRESHOLD_SWEEP[r.algorithm][0] for k in r.params)],
+        plot_sweeps([r for r in rows_sweep if any(k == THRESHOLD_SWEEP[r.algorithm][0] for k in r.params)],
                     THRESHOLD_SWEEP, ("ate_rmse_m", "wall_time_s"), args.out / "threshold_sweep.png",
                     f"update thresholds ({name0})")
+    if growth_rows:
+        areas = {g[0]: g[3] for g in growth}
+        text += "\n\ngrowth with the floor area (procedural floors, capacities sized to each tour):\n"
+        text += "\n".join(f"{g[0]}: {g[3]:.0f} m^2, {g[4]} scans, {g[5]:.1f} m across" for g in growth) + "\n"
+        text += table(growth_rows, with_params=False)
+        plot_growth(growth_rows, areas, args.out / "floor_growth.png")
     for n in notes:
         text += f"\nnote: {n}"
     print(text)

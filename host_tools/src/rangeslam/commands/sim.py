@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "trajectory and maps. Same seed, same bytes.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--world", required=True, metavar="W",
-                   help="map_server YAML, or procedural:apartment|office[:SEED]")
+                   help="map_server YAML, or procedural:apartment|office[:SEED[:AREA_M2]] "
+                        "(AREA_M2: an office of that floor area, 400-5000)")
     p.add_argument("--sensor", required=True, metavar="lidar|itof", help="sensor model")
     p.add_argument("--out", required=True, metavar="OUTDIR_OR_LOG",
                    help="output directory, or the log path (.carmen, .log, .gz)")

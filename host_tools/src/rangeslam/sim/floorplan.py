@@ -70,12 +70,25 @@ class FloorPlan:
         return float(sum(r.area_m2 for r in self.rooms))
 
 
-def generate(kind: str, seed: int, *, furniture: bool = False) -> FloorPlan:
-    """A floor plan of `kind` ('apartment' or 'office'); the same (kind, seed) gives the same plan."""
+# Offices built to a requested size: the ring-corridor layout needs a depth of about 15 m.
+OFFICE_AREA_RANGE_M2 = (400.0, 5000.0)
+
+
+def generate(kind: str, seed: int, *, furniture: bool = False, area_m2: float | None = None) -> FloorPlan:
+    """A floor plan of `kind` ('apartment' or 'office'); the same (kind, seed, area) gives the same plan.
+
+    area_m2 (offices only): the footprint to build, in OFFICE_AREA_RANGE_M2; None draws it (about
+    420-880 m^2)."""
     if kind not in KINDS:
         raise InputError(f"unknown procedural world '{kind}' (choose from {', '.join(KINDS)})")
+    if area_m2 is not None:
+        lo, hi = OFFICE_AREA_RANGE_M2
+        if kind != "office":
+            raise InputError(f"a floor area can only be asked of an office, not of '{kind}'")
+        if not lo <= area_m2 <= hi:
+            raise InputError(f"office floor area {area_m2:g} m^2 is outside [{lo:g}, {hi:g}]")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, KINDS.index(kind), 7]))
-    rooms = _apartment_rooms(rng) if kind == "apartment" else _office_rooms(rng)
+    rooms = _apartment_rooms(rng) if kind == "apartment" else _office_rooms(rng, area_m2)
     return _build(kind, int(seed), rooms, rng, furniture)
 
 
@@ -122,9 +135,12 @@ def _apartment_rooms(rng: np.random.Generator) -> list[Room]:
     raise RuntimeError("apartment layout did not converge")  # not reachable with the ranges above
 
 
-def _office_rooms(rng: np.random.Generator) -> list[Room]:
+def _office_rooms(rng: np.random.Generator, area_m2: float | None = None) -> list[Room]:
     length = _snap(rng.uniform(28.0, 42.0))
     depth = _snap(rng.uniform(15.0, 21.0))
+    if area_m2 is not None:  # same draws, then the footprint scaled to the area (aspect kept >= 1)
+        depth = _snap(min(max(math.sqrt(area_m2 / 2.0), 15.0), 40.0))
+        length = _snap(area_m2 / depth)
     cw = _snap(rng.uniform(1.6, 2.2))          # corridor width
     d1 = _snap(rng.uniform(4.0, 5.5))          # office row depths
     d2 = _snap(rng.uniform(4.0, 5.5))

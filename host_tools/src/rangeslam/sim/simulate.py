@@ -90,17 +90,22 @@ def apply_overrides(cfg: SimConfig, items: list[str]) -> None:
 
 
 def resolve_world(spec: str, seed: int, furniture: bool) -> World:
-    """A map_server YAML path, or procedural:apartment|office[:SEED] (SEED defaults to the run seed)."""
+    """A map_server YAML path, or procedural:apartment|office[:SEED[:AREA_M2]] (SEED defaults to the
+    run seed; AREA_M2, offices only, builds the floor to that footprint)."""
     if spec.startswith("procedural:"):
         parts = spec.split(":")
-        if len(parts) not in (2, 3):
-            raise InputError(f"bad procedural world '{spec}' (procedural:apartment|office[:SEED])")
+        if len(parts) not in (2, 3, 4):
+            raise InputError(f"bad procedural world '{spec}' (procedural:apartment|office[:SEED[:AREA_M2]])")
         kind = parts[1]
         try:
-            wseed = int(parts[2]) if len(parts) == 3 else seed
+            wseed = int(parts[2]) if len(parts) >= 3 else seed
         except ValueError as exc:
             raise InputError(f"bad procedural world seed in '{spec}'") from exc
-        plan = floorplan.generate(kind, wseed, furniture=furniture)
+        try:
+            area = float(parts[3]) if len(parts) == 4 else None
+        except ValueError as exc:
+            raise InputError(f"bad procedural floor area in '{spec}'") from exc
+        plan = floorplan.generate(kind, wseed, furniture=furniture, area_m2=area)
         info = {"kind": kind, "world_seed": wseed, "floor_area_m2": round(plan.floor_area_m2, 3),
                 "rooms": len(plan.rooms), "doors": len(plan.doors), "furniture_items": plan.furniture_count}
         return World(plan.walls, plan.full, plan.waypoints, info)
