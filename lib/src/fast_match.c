@@ -258,13 +258,7 @@ rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, ui
         }
         const grid_bound_ctx_t ctx = {g, scr->cells, bbox, n};
         rs_bnb_candidate_t win;
-        if (rs_bnb_search_offsets(scr, lin, top, grid_bound, &ctx, &best, &win)) {
-            result.found = 1;
-            result.score = win.score;
-            result.pose.x_m = prior.x_m + win.dx * res;
-            result.pose.y_m = prior.y_m + win.dy * res;
-            result.pose.yaw_rad = rs_wrap_angle(yaw);
-        }
+        if (rs_bnb_search_offsets(scr, lin, top, grid_bound, &ctx, &best, &win)) rs_bnb_take(&result, prior, &win, yaw, res);
     }
     return result;
 }

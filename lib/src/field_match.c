@@ -134,13 +134,7 @@ rs_bnb_result_t rs_field_match(const rs_grid8_t *f, const uint8_t *stack, uint32
         if (m == 0) continue;
         const field_bound_ctx_t ctx = {f, stack, idx, m, norm, wt_cell, rot_term};
         rs_bnb_candidate_t win;
-        if (rs_bnb_search_offsets(scr, lin, top, field_bound, &ctx, &best, &win)) {
-            result.found = 1;
-            result.score = win.score;
-            result.pose.x_m = prior.x_m + win.dx * res;
-            result.pose.y_m = prior.y_m + win.dy * res;
-            result.pose.yaw_rad = rs_wrap_angle(yaw);
-        }
+        if (rs_bnb_search_offsets(scr, lin, top, field_bound, &ctx, &best, &win)) rs_bnb_take(&result, prior, &win, yaw, res);
     }
     return result;
 }

@@ -199,11 +199,10 @@ static void test_rerun_is_bit_identical_and_input_changes_output(void **state)
     __real_free(c.arena);
 }
 
-static void test_no_heap_calls_after_init(void **state)
+/* A full run (scans, finish, map render) with cfg makes no heap call after init. */
+static void assert_heap_free_run(const rs_config_t *cfg_in)
 {
-    (void)state;
-    rs_config_t cfg;
-    small_config(&cfg);
+    rs_config_t cfg = *cfg_in;
     size_t need = rs_slam_mem_required(&cfg);
     void *arena = __real_malloc(need);
     rs_slam_t *slam = NULL;
@@ -228,6 +227,14 @@ static void test_no_heap_calls_after_init(void **state)
     g_counting = 0;
     assert_int_equal(g_heap_calls, 0);
     __real_free(arena);
+}
+
+static void test_no_heap_calls_after_init(void **state)
+{
+    (void)state;
+    rs_config_t cfg;
+    small_config(&cfg);
+    assert_heap_free_run(&cfg);
 }
 
 /* The likelihood-field local search (recent_scans > 0) with the final sweep, as the public logs'
@@ -294,24 +301,13 @@ static void test_field_search_is_bit_identical_and_heap_free(void **state)
     (void)state;
     rs_config_t cfg;
     field_config(&cfg);
-    size_t need = rs_slam_mem_required(&cfg);
-    void *arena = __real_malloc(need);
-    rs_slam_t *slam = NULL;
-    assert_int_equal(rs_slam_init(&slam, &cfg, arena, need), RS_OK);
-    g_heap_calls = 0;
-    g_counting = 1;
-    for (uint32_t i = 0; i < RUN_SCANS; ++i) {
-        rs_scan_result_t res;
-        rs_slam_add_scan(slam, &g_scans[i].scan, &g_scans[i].odom, &res);
-    }
-    rs_slam_finish(slam);
-    g_counting = 0;
-    assert_int_equal(g_heap_calls, 0);
-    run_t again;
-    run_all(&again, &cfg, g_scans, RUN_SCANS);
-    assert_true(hash_output(slam) == hash_output(again.slam));
-    __real_free(again.arena);
-    __real_free(arena);
+    assert_heap_free_run(&cfg);
+    run_t a, b;
+    run_all(&a, &cfg, g_scans, RUN_SCANS);
+    run_all(&b, &cfg, g_scans, RUN_SCANS);
+    assert_true(hash_output(a.slam) == hash_output(b.slam));
+    __real_free(a.arena);
+    __real_free(b.arena);
 }
 
 static void test_arena_one_byte_short_is_refused(void **state)

@@ -8,6 +8,7 @@
 
 #include "internal/arena.h"
 #include "internal/grid.h"
+#include "internal/math2d.h"
 
 /* A finished submap: probability q/255 per cell, 0 = unknown, plus an aligned max pyramid:
  * level k (1..levels) holds the max of each aligned 2^k x 2^k block. A box of 2^k offsets moves a
@@ -72,6 +73,17 @@ typedef struct rs_bnb_result {
     float score;
     uint32_t found;
 } rs_bnb_result_t;
+
+/* The result for winner `win` of the rotation `yaw`: prior moved by its cell offsets. */
+static inline void rs_bnb_take(rs_bnb_result_t *r, rs_pose2_t prior, const rs_bnb_candidate_t *win, double yaw,
+                               float resolution_m)
+{
+    r->found = 1;
+    r->score = win->score;
+    r->pose.x_m = prior.x_m + win->dx * resolution_m;
+    r->pose.y_m = prior.y_m + win->dy * resolution_m;
+    r->pose.yaw_rad = rs_wrap_angle(yaw);
+}
 
 /* Searches yaw in prior.yaw +- angular_window (step from the points' reach), x/y within
  * +- linear_window of prior. Points in the robot frame. */
