@@ -159,6 +159,14 @@ static double reach_of(const rs_point2f_t *p, uint32_t n)
     return sqrt(m);
 }
 
+uint32_t rs_bnb_top_level(float linear_window_m, float resolution_m, uint32_t max_levels)
+{
+    const int32_t lin = (int32_t)ceil(linear_window_m / resolution_m);
+    uint32_t top = 0;
+    while (top < max_levels && (1 << (top + 1)) <= 2 * lin + 1) ++top;
+    return top;
+}
+
 uint32_t rs_bnb_search_offsets(rs_bnb_scratch_t *scr, int32_t lin, int32_t top, rs_bnb_bound_fn bound,
                                const void *ctx, float *best, rs_bnb_candidate_t *winner)
 {
@@ -230,8 +238,7 @@ rs_bnb_result_t rs_bnb_match(const rs_grid8_t *g, const rs_point2f_t *points, ui
     const float res = g->resolution_m;
     const double inv = 1.0 / res;
     const int32_t lin = (int32_t)ceil(linear_window_m / res);
-    int32_t top = 0;
-    while (top < (int32_t)g->levels && (1 << (top + 1)) <= 2 * lin + 1) ++top;
+    const int32_t top = (int32_t)rs_bnb_top_level(linear_window_m, res, g->levels);
     double reach = reach_of(points, n);
     double step = rs_angular_step(res, reach < 10.0 ? reach : 10.0);
     int32_t nang = (int32_t)ceil(angular_window_rad / step);

@@ -51,14 +51,6 @@ void rs_field_build_stack(const rs_grid8_t *f, uint32_t levels, uint8_t *stack)
     }
 }
 
-uint32_t rs_field_levels_for(float linear_window_m, float resolution_m, uint32_t max_levels)
-{
-    const int32_t lin = (int32_t)ceil(linear_window_m / resolution_m);
-    uint32_t levels = 0;
-    while (levels < max_levels && (1 << (levels + 1)) <= 2 * lin + 1) ++levels;
-    return levels;
-}
-
 /* The largest penalty exp(-(wt |t| + rot)^2) over a box of w x w offsets from (dx, dy): at the
  * box's offset nearest the prior, so bound x factor bounds every offset inside. */
 static float box_penalty(double wt_per_cell, double rot_term, int32_t dx, int32_t dy, int32_t w)

@@ -121,7 +121,7 @@ static rs_status_t carve_field(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t
     if (lm->recent_scans == 0) return RS_OK;
     const float res = cfg->submaps.resolution_m;
     const uint32_t side = lm->field_cells_side;
-    const uint32_t levels = rs_field_levels_for(lm->linear_search_window_m, res, RS_GRID8_MAX_LEVELS);
+    const uint32_t levels = rs_bnb_top_level(lm->linear_search_window_m, res, RS_GRID8_MAX_LEVELS);
     g->field_levels = levels;
     g->field.width = g->field.height = side;
     g->field.resolution_m = res;
@@ -316,36 +316,48 @@ static int32_t nearest_earlier(const rs_graph_t *g, uint32_t ni, int32_t avoid, 
     return found;
 }
 
+/* Clears `grid` and centres it on `centre`. */
+static void clear_centred(rs_grid8_t *grid, rs_pose2_t centre)
+{
+    grid->origin_x_m = centre.x_m - 0.5 * grid->width * (double)grid->resolution_m;
+    grid->origin_y_m = centre.y_m - 0.5 * grid->height * (double)grid->resolution_m;
+    memset(grid->cells, 0, (size_t)grid->width * grid->height);
+}
+
+/* Max-stamps the (2r + 1)^2 `kernel` around every point of node nd placed at `pose`. */
+static void stamp_node(const rs_graph_t *g, const node_t *nd, rs_pose2_t pose, rs_grid8_t *grid,
+                       const uint8_t *kernel, int32_t r)
+{
+    const int32_t w = (int32_t)grid->width, h = (int32_t)grid->height, kw = 2 * r + 1;
+    const double inv = 1.0 / grid->resolution_m;
+    const double c = cos(pose.yaw_rad), s = sin(pose.yaw_rad);
+    for (uint32_t i = 0; i < nd->num_points; ++i) {
+        const rs_point2f_t *p = &g->points[nd->first_point + i];
+        double wx = pose.x_m + c * p->x_m - s * p->y_m;
+        double wy = pose.y_m + s * p->x_m + c * p->y_m;
+        int32_t ix = (int32_t)floor((wx - grid->origin_x_m) * inv), iy = (int32_t)floor((wy - grid->origin_y_m) * inv);
+        if (ix < -r || iy < -r || ix >= w + r || iy >= h + r) continue;
+        for (int32_t dy = -r; dy <= r; ++dy) {
+            int32_t y = iy + dy;
+            if (y < 0 || y >= h) continue;
+            const uint8_t *krow = &kernel[(size_t)(dy + r) * (size_t)kw + (size_t)r];
+            uint8_t *row = &grid->cells[(size_t)y * (size_t)w];
+            int32_t x0 = ix - r < 0 ? -ix : -r, x1 = ix + r >= w ? w - 1 - ix : r;
+            for (int32_t dx = x0; dx <= x1; ++dx) {
+                if (row[ix + dx] < krow[dx]) row[ix + dx] = krow[dx];
+            }
+        }
+    }
+}
+
 /* Renders nodes [first, last] at their global poses into the target grid centred on `centre`:
  * hits at 255 and a one-cell halo at 128, so the search tolerates what the chain disagrees on. */
 static void render_target(rs_graph_t *g, uint32_t first, uint32_t last, rs_pose2_t centre)
 {
-    rs_grid8_t *t = &g->target;
-    const uint32_t w = t->width, h = t->height;
-    const double res = t->resolution_m, inv = 1.0 / res;
-    t->origin_x_m = centre.x_m - 0.5 * w * res;
-    t->origin_y_m = centre.y_m - 0.5 * h * res;
-    memset(t->cells, 0, (size_t)w * h);
-    for (uint32_t k = first; k <= last; ++k) {
-        const node_t *nd = &g->nodes[k];
-        double c = cos(nd->global_pose.yaw_rad), s = sin(nd->global_pose.yaw_rad);
-        for (uint32_t i = 0; i < nd->num_points; ++i) {
-            const rs_point2f_t *p = &g->points[nd->first_point + i];
-            double wx = nd->global_pose.x_m + c * p->x_m - s * p->y_m;
-            double wy = nd->global_pose.y_m + s * p->x_m + c * p->y_m;
-            int32_t ix = (int32_t)floor((wx - t->origin_x_m) * inv), iy = (int32_t)floor((wy - t->origin_y_m) * inv);
-            for (int32_t dy = -1; dy <= 1; ++dy) {
-                for (int32_t dx = -1; dx <= 1; ++dx) {
-                    int32_t x = ix + dx, y = iy + dy;
-                    if (x < 0 || y < 0 || x >= (int32_t)w || y >= (int32_t)h) continue;
-                    uint8_t v = (dx == 0 && dy == 0) ? 255u : 128u;
-                    uint8_t *cell = &t->cells[(size_t)y * w + (size_t)x];
-                    if (*cell < v) *cell = v;
-                }
-            }
-        }
-    }
-    rs_grid8_build_pyramid(t, g->cfg.constraint_builder.branch_and_bound_depth - 1u, g->target_pyramid);
+    static const uint8_t halo[9] = {128, 128, 128, 128, 255, 128, 128, 128, 128};
+    clear_centred(&g->target, centre);
+    for (uint32_t k = first; k <= last; ++k) stamp_node(g, &g->nodes[k], g->nodes[k].global_pose, &g->target, halo, 1);
+    rs_grid8_build_pyramid(&g->target, g->cfg.constraint_builder.branch_and_bound_depth - 1u, g->target_pyramid);
 }
 
 static uint32_t lc_point_set(rs_graph_t *g, const node_t *nd)
@@ -437,36 +449,13 @@ static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
  * each point spreads a Gaussian (max, not sum, so dense walls do not outweigh sparse ones). */
 static void render_field(rs_graph_t *g, rs_pose2_t centre)
 {
-    rs_grid8_t *f = &g->field;
-    const int32_t w = (int32_t)f->width, h = (int32_t)f->height, r = g->kernel_radius, kw = 2 * r + 1;
-    const double inv = 1.0 / f->resolution_m;
-    f->origin_x_m = centre.x_m - 0.5 * w * f->resolution_m;
-    f->origin_y_m = centre.y_m - 0.5 * h * f->resolution_m;
-    memset(f->cells, 0, (size_t)w * (size_t)h);
+    clear_centred(&g->field, centre);
     const uint32_t k = g->cfg.local.recent_scans;
     const uint32_t first = g->num_nodes > k ? g->num_nodes - k : 0;
     for (uint32_t ni = first; ni < g->num_nodes; ++ni) {
-        const node_t *nd = &g->nodes[ni];
-        const double c = cos(nd->local_pose.yaw_rad), s = sin(nd->local_pose.yaw_rad);
-        for (uint32_t i = 0; i < nd->num_points; ++i) {
-            const rs_point2f_t *p = &g->points[nd->first_point + i];
-            double wx = nd->local_pose.x_m + c * p->x_m - s * p->y_m;
-            double wy = nd->local_pose.y_m + s * p->x_m + c * p->y_m;
-            int32_t ix = (int32_t)floor((wx - f->origin_x_m) * inv), iy = (int32_t)floor((wy - f->origin_y_m) * inv);
-            if (ix < -r || iy < -r || ix >= w + r || iy >= h + r) continue;
-            for (int32_t dy = -r; dy <= r; ++dy) {
-                int32_t y = iy + dy;
-                if (y < 0 || y >= h) continue;
-                const uint8_t *krow = &g->kernel[(size_t)(dy + r) * (size_t)kw + (size_t)r];
-                uint8_t *row = &f->cells[(size_t)y * (size_t)w];
-                int32_t x0 = ix - r < 0 ? -ix : -r, x1 = ix + r >= w ? w - 1 - ix : r;
-                for (int32_t dx = x0; dx <= x1; ++dx) {
-                    if (row[ix + dx] < krow[dx]) row[ix + dx] = krow[dx];
-                }
-            }
-        }
+        stamp_node(g, &g->nodes[ni], g->nodes[ni].local_pose, &g->field, g->kernel, g->kernel_radius);
     }
-    rs_field_build_stack(f, g->field_levels, g->field_stack);
+    rs_field_build_stack(&g->field, g->field_levels, g->field_stack);
 }
 
 static rs_pose2_t predict(const rs_graph_t *g, const rs_frontend_input_t *in)
@@ -643,13 +632,12 @@ rs_status_t rs_graph_finish(rs_graph_t *g)
     if (st != RS_OK || !g->cfg.constraint_builder.final_sweep) return st;
     /* Final sweep: with the whole trajectory tied together, every node not searched on the way
      * is matched once against its nearest earlier pass, with the small windows of a fresh closure. */
-    g->travel_at_last_loop_m = g->travel_m;
     uint32_t added = 0;
     for (uint32_t ni = 0; ni < g->num_nodes; ++ni) {
         if (g->nodes[ni].searched) continue;
+        g->travel_at_last_loop_m = g->travel_m; /* no drift to allow for: the smallest windows */
         int32_t c1 = nearest_earlier(g, ni, -1, 0);
         if (c1 >= 0) added += try_loop_closure(g, ni, (uint32_t)c1);
-        g->travel_at_last_loop_m = g->travel_m;
     }
     if (added == 0) return RS_OK;
     return optimize(g, g->cfg.optimization.max_num_final_iterations);

@@ -181,7 +181,7 @@ static void test_branch_and_bound_is_exact(void **state)
     rs_grid8_t f = make_field(g_wall, nw);
     const float lin = 0.4f, ang = 0.3f;
     const double step = 0.02;
-    const uint32_t levels = rs_field_levels_for(lin, RES, LEVELS_CAP);
+    const uint32_t levels = rs_bnb_top_level(lin, RES, LEVELS_CAP);
     assert_int_equal(levels, 4); /* 2^4 = 16 <= 2 * 8 + 1 < 32 */
     rs_field_build_stack(&f, levels, g_stack);
     rs_bnb_scratch_t scr = make_scratch(levels, lin);
@@ -208,7 +208,7 @@ static void test_recovers_pose_far_from_prior(void **state)
     uint32_t nw = room_walls(g_wall, MAX_POINTS);
     rs_grid8_t f = make_field(g_wall, nw);
     const float lin = 0.6f, ang = 0.7f;
-    const uint32_t levels = rs_field_levels_for(lin, RES, LEVELS_CAP);
+    const uint32_t levels = rs_bnb_top_level(lin, RES, LEVELS_CAP);
     rs_field_build_stack(&f, levels, g_stack);
     rs_bnb_scratch_t scr = make_scratch(levels, lin);
     const rs_pose2_t truth = {0.2, 0.1, 0.0};

@@ -58,6 +58,10 @@ typedef struct rs_bnb_scratch {
 rs_status_t rs_bnb_scratch_init(rs_bnb_scratch_t *s, uint32_t max_points, uint32_t levels,
                                 float linear_window_m, float resolution_m, rs_arena_t *arena);
 
+/* The coarsest level whose boxes (2^level offsets a side) still fit in the window's 2 lin + 1
+ * offsets, lin = ceil(linear_window / resolution), at most max_levels. */
+uint32_t rs_bnb_top_level(float linear_window_m, float resolution_m, uint32_t max_levels);
+
 /* Upper bound (exact at level 0) of the score over the box of 2^level x 2^level offsets from
  * (dx, dy); ctx is the caller's. */
 typedef float (*rs_bnb_bound_fn)(const void *ctx, int32_t level, int32_t dx, int32_t dy);

@@ -15,9 +15,6 @@ size_t rs_field_stack_bytes(uint32_t w, uint32_t h, uint32_t levels);
 /* Fills stack (rs_field_stack_bytes long, caller-owned) from f->cells. */
 void rs_field_build_stack(const rs_grid8_t *f, uint32_t levels, uint8_t *stack);
 
-/* Levels a linear window needs: the coarsest box (2^levels cells) still fits in 2 lin + 1. */
-uint32_t rs_field_levels_for(float linear_window_m, float resolution_m, uint32_t max_levels);
-
 /* Best discrete candidate over yaw = prior.yaw + a step (|a step| <= angular window) and cell
  * offsets within +- linear window: score = mean field value of the points (robot frame) that stay
  * inside the field over the whole window, times exp(-(wt |t| + wr |a step|)^2). Exact: every
