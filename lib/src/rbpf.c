@@ -5,13 +5,15 @@
  *
  * Each scan is first matched on the best particle's map around the odometry prediction (two
  * priors: the odometry's and a wide one; see SEARCH_*); every particle then moves by the matched
- * step through drawFromMotion with shrunk noise (alternate particles take the wide prior's match
- * when the two disagree). After linearUpdate of travel or angularUpdate of turn (every scan
- * without odometry) the filter updates: each particle's pose is refined by greedy hill climbing
- * on its own map (score sum exp(-d^2/sigma)), weighted by the likelihood sum -d^2/lsigma, the
- * weights are flattened by ogain, the set is resampled (systematic, from the instance PRNG) when
- * Neff < resampleThreshold * N, and the scan is written into every particle's map. Each update
- * is a node; the particle with the highest accumulated log-likelihood gives the node poses.
+ * step (alternate particles take the wide prior's match when the two disagree). After
+ * linearUpdate of travel or angularUpdate of turn (every scan without odometry) the filter
+ * updates: each particle's pose is refined by greedy hill climbing on its own map (score sum
+ * exp(-d^2/sigma)), then drawn from the improved proposal of Grisetti et al. (the likelihood sum
+ * -d^2/lsigma times the motion model around the refined pose, fitted by a Gaussian; see
+ * sample_proposal) and weighted by that proposal's normaliser. The weights are flattened by
+ * ogain, the set is resampled (systematic, from the instance PRNG) when Neff <
+ * resampleThreshold * N, and the scan is written into every particle's map. Each update is a
+ * node; the particle with the highest accumulated log-likelihood gives the node poses.
  *
  * Maps: one int8 log-odds grid per particle (hit +4, miss -1: a cell is occupied when more than
  * a fifth of the rays that reached it ended there), copied on resampling into the slots of the
@@ -38,8 +40,8 @@
 #define MAX_CLIMB_ROUNDS 200u               /* bounds the hill climbing: 6 scores per round */
 /* The climb refines the pre-search's pose: it stays within a few of its steps of its start, so a
  * flat or ambiguous score cannot carry it off along a corridor or round a symmetric room. */
-#define CLIMB_MAX_LINEAR_M 0.15
-#define CLIMB_MAX_ANGULAR_RAD 0.05
+#define CLIMB_MAX_LINEAR_M 0.05
+#define CLIMB_MAX_ANGULAR_RAD 0.02
 
 /* Correlative pre-search of every scan's step (not in gmapping, whose logs have dense scans): with
  * scans a metre apart and odometry off by decimetres and tens of degrees, the hill climbing's
@@ -51,28 +53,38 @@
  * is better over one step than a match in a corridor (which slides along it). The wide prior takes
  * the heavy tail (a scan paired with a stale sample: decimetres, tens of degrees); the windows span
  * 3 sigma of it. */
-#define SIGMA_T0_M 0.03
-#define SIGMA_T_PER_M 0.1
+#define SIGMA_T0_M 0.01
+#define SIGMA_T_PER_M 0.02
 #define SIGMA_R0_RAD 0.02
 #define SIGMA_R_PER_RAD 0.1
 #define SIGMA_R_PER_M 0.02
-#define WEAK_PRIOR_SCALE 4.0          /* the wide (heavy-tail) prior's sigmas over the odometry's */
-#define SPLIT_LINEAR_M 0.1            /* the two priors' matches differ by more: alternate */
-#define SPLIT_ANGULAR_RAD 0.026       /* particles follow each, the weights decide */
-/* The tracked pose (the next prediction's origin and the pose of motion-filtered scans) follows
- * the wide prior's match only when it fits clearly better: a near tie is a corridor's slide. */
+#define WEAK_PRIOR_SCALE 4.0          /* the wide (heavy-tail) prior's sigmas over the odometry's, */
+#define WEAK_SIGMA_T0_M 0.12          /* but in translation at least these: a few per cent of a  */
+#define WEAK_SIGMA_T_PER_M 0.4        /* step is the odometry's, a stale sample is decimetres */
+/* The wide prior's match counts only when it fits clearly better: a near tie is a corridor's
+ * slide or a symmetric room's alias. Then the tracked pose (the next prediction's origin and the
+ * pose of motion-filtered scans) follows it, and if it lies farther than SPLIT_* from the
+ * odometry prior's match alternate particles follow each and the weights decide. */
 #define SWITCH_MIN_GAIN 0.03          /* mean field units */
+#define SPLIT_LINEAR_M 0.1
+#define SPLIT_ANGULAR_RAD 0.026
 #define SEARCH_PRIOR_WEIGHT 0.05      /* per squared sigma off the prediction, mean field units */
 #define SEARCH_MIN_SCORE 0.25         /* below this mean field value the odometry step is kept */
 #define SEARCH_ANGLE_STEP_RAD 0.00873 /* 0.5 degree: the fine step; the coarse one is twice it */
 #define SEARCH_SPACING_M 0.1          /* searched points at least this far apart in scan order, so
                                        * the many close hits of a corridor do not outvote far ones */
-#define FIELD_LEVELS 3                /* field 255 at a hit, falling with the L1 cell distance */
+#define FIELD_LEVELS 5                /* field 255 at a hit, a Gaussian of two cells in L1 distance */
 #define FIELD_UNKNOWN 30              /* an endpoint in unknown space: above one in seen free space */
-/* A matched step is far better than an odometry one: gmapping's motion noise shrinks, most in
- * rotation (srt/stt), whose full value (0.2 rad per metre) would undo the match. */
+/* The proposal's motion prior. A matched step is far better than an odometry one: gmapping's
+ * motion noise shrinks, most in rotation (srt/stt), whose full value (0.2 rad per metre) would
+ * undo the match. */
 #define MATCHED_NOISE_SCALE 0.1
 #define MATCHED_TRANSLATION_NOISE_SCALE 0.5
+/* The improved proposal's grid (see sample_proposal) and its least spread. */
+#define PROPOSAL_LINEAR_M 0.05
+#define PROPOSAL_ANGULAR_RAD 0.01
+#define PROPOSAL_FLOOR_M 0.002
+#define PROPOSAL_FLOOR_RAD 0.001
 
 typedef struct particle {
     rs_pose2_t pose;
@@ -205,25 +217,6 @@ rs_status_t rs_rbpf_init(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *ar
     return RS_OK;
 }
 
-/* gmapping's drawFromMotion: the step `d` (in the previous pose's frame) with noise growing with
- * translation (srr, srt) and rotation (str, stt). `scale` < 1 marks a matched step: its rotation
- * noise (srt, stt) is scaled by it, its translation noise (srr, str) by
- * MATCHED_TRANSLATION_NOISE_SCALE. */
-static rs_pose2_t draw_from_motion(rs_rbpf_t *f, rs_pose2_t pose, rs_pose2_t d, double scale)
-{
-    const double tscale = scale < 1.0 ? MATCHED_TRANSLATION_NOISE_SCALE : 1.0;
-    const double srr = tscale * f->rc.srr, srt = scale * f->rc.srt, str = tscale * f->rc.str,
-                 stt = scale * f->rc.stt;
-    const double sxy = 0.3 * srr;
-    const double ax = fabs(d.x_m), ay = fabs(d.y_m), at = fabs(d.yaw_rad);
-    rs_pose2_t noisy;
-    noisy.x_m = d.x_m + rs_rng_gaussian(&f->rng) * (srr * ax + str * at + sxy * ay);
-    noisy.y_m = d.y_m + rs_rng_gaussian(&f->rng) * (srr * ay + str * at + sxy * ax);
-    noisy.yaw_rad = rs_wrap_angle(d.yaw_rad + rs_rng_gaussian(&f->rng) *
-                                                  (stt * at + srt * sqrt(d.x_m * d.x_m + d.y_m * d.y_m)));
-    return rs_pose_compose(pose, noisy);
-}
-
 /* floor() without the libm call (the hot loop below needs four per beam); values beyond 1e6
  * cells (and NaN) are clamped, so they land outside any map. */
 static inline int32_t fast_floor(double v)
@@ -341,7 +334,7 @@ static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *po
 static void build_field(rs_rbpf_t *f, const rs_lomap_t *m, int32_t x0, int32_t y0, int32_t ww,
                         int32_t wh)
 {
-    static const uint8_t weight[FIELD_LEVELS + 1] = {0, 35, 155, 255};
+    static const uint8_t weight[FIELD_LEVELS + 1] = {0, 35, 83, 155, 225, 255};
     const int8_t *cells = (const int8_t *)m->cells;
     uint8_t *fd = f->field;
     for (int32_t y = 0; y < wh; ++y) {
@@ -499,6 +492,71 @@ static void pre_search(rs_rbpf_t *f, const rs_lomap_t *m, const search_prior_t *
     }
 }
 
+/* Grisetti et al.'s improved proposal: the scan likelihood around a particle's matched pose times
+ * its motion prior, on a 3 x 3 x 3 grid of PROPOSAL_LINEAR_M and PROPOSAL_ANGULAR_RAD steps, is
+ * fitted by a Gaussian and the particle is drawn from it. Along a corridor the likelihood is flat
+ * and the draw spreads as the motion prior does; across it and in yaw the scan pins it. Where the
+ * scan cannot tell, the particles keep the diversity a later loop needs; where it can, they do not
+ * blur the map. RETURNS log eta, the grid's total weight: the particle's weight factor. */
+static double sample_proposal(rs_rbpf_t *f, particle_t *p, rs_pose2_t mode, rs_pose2_t prior,
+                              double sigma_t_m, double sigma_r_rad, const rs_point2f_t *pts,
+                              uint32_t n)
+{
+    double lk[27], ox[27], oy[27], ot[27];
+    double lmax = -INFINITY;
+    uint32_t k = 0;
+    const double it = 1.0 / sigma_t_m, ir = 1.0 / sigma_r_rad;
+    for (int32_t a = -1; a <= 1; ++a) {
+        for (int32_t j = -1; j <= 1; ++j) {
+            for (int32_t i = -1; i <= 1; ++i, ++k) {
+                rs_pose2_t x = {mode.x_m + i * PROPOSAL_LINEAR_M, mode.y_m + j * PROPOSAL_LINEAR_M,
+                                rs_wrap_angle(mode.yaw_rad + a * PROPOSAL_ANGULAR_RAD)};
+                double l;
+                evaluate(f, &p->map, x, pts, n, &l);
+                const double ex = (x.x_m - prior.x_m) * it, ey = (x.y_m - prior.y_m) * it;
+                const double er = rs_wrap_angle(x.yaw_rad - prior.yaw_rad) * ir;
+                lk[k] = l - 0.5 * (ex * ex + ey * ey + er * er);
+                ox[k] = i * PROPOSAL_LINEAR_M;
+                oy[k] = j * PROPOSAL_LINEAR_M;
+                ot[k] = a * PROPOSAL_ANGULAR_RAD;
+                if (lk[k] > lmax) lmax = lk[k];
+            }
+        }
+    }
+    double sw = 0.0, m[3] = {0.0, 0.0, 0.0};
+    for (k = 0; k < 27u; ++k) {
+        lk[k] = exp(lk[k] - lmax);
+        sw += lk[k];
+        m[0] += lk[k] * ox[k];
+        m[1] += lk[k] * oy[k];
+        m[2] += lk[k] * ot[k];
+    }
+    for (uint32_t c = 0; c < 3u; ++c) m[c] /= sw;
+    double cov[3][3] = {{0.0}};
+    for (k = 0; k < 27u; ++k) {
+        const double d[3] = {ox[k] - m[0], oy[k] - m[1], ot[k] - m[2]};
+        for (uint32_t r = 0; r < 3u; ++r) {
+            for (uint32_t c = 0; c <= r; ++c) cov[r][c] += lk[k] * d[r] * d[c];
+        }
+    }
+    /* Cholesky of the lower triangle, floored so a pinned axis still gets a draw. */
+    const double floor2[3] = {PROPOSAL_FLOOR_M * PROPOSAL_FLOOR_M, PROPOSAL_FLOOR_M * PROPOSAL_FLOOR_M,
+                              PROPOSAL_FLOOR_RAD * PROPOSAL_FLOOR_RAD};
+    double L[3][3] = {{0.0}};
+    for (uint32_t r = 0; r < 3u; ++r) {
+        for (uint32_t c = 0; c <= r; ++c) {
+            double v = cov[r][c] / sw + (r == c ? floor2[r] : 0.0);
+            for (uint32_t q = 0; q < c; ++q) v -= L[r][q] * L[c][q];
+            L[r][c] = r == c ? sqrt(v > floor2[r] ? v : floor2[r]) : v / L[c][c];
+        }
+    }
+    const double z[3] = {rs_rng_gaussian(&f->rng), rs_rng_gaussian(&f->rng), rs_rng_gaussian(&f->rng)};
+    p->pose.x_m = mode.x_m + m[0] + L[0][0] * z[0];
+    p->pose.y_m = mode.y_m + m[1] + L[1][0] * z[0] + L[1][1] * z[1];
+    p->pose.yaw_rad = rs_wrap_angle(mode.yaw_rad + m[2] + L[2][0] * z[0] + L[2][1] * z[1] + L[2][2] * z[2]);
+    return lmax + log(sw);
+}
+
 static void to_world(rs_pose2_t p, const rs_point2f_t *pts, uint32_t n, rs_point2f_t *out)
 {
     double c = cos(p.yaw_rad), s = sin(p.yaw_rad);
@@ -621,9 +679,8 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
             rs_lomap_centre(&f->p[i].map, start.x_m, start.y_m);
         }
     } else {
-        /* Every scan: the pre-search on the best particle's map corrects the odometry step;
-         * every particle then moves by the corrected step, with the motion model's noise shrunk
-         * by MATCHED_NOISE_SCALE (a matched step is far better than the odometry). */
+        /* Every scan: the pre-search on the best particle's map corrects the odometry step and
+         * every particle moves by the corrected step. */
         const particle_t *b = &f->p[f->best];
         const rs_pose2_t pred = rs_pose_compose(f->track, step);
         uint32_t ns = 0;
@@ -635,15 +692,15 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
             }
         }
         /* Two priors: the odometry's (sigmas growing with the step) and one WEAK_PRIOR_SCALE times
-         * wider for its heavy tail. When their matches disagree, alternate particles take the
-         * wide one: the weights of the next updates decide. */
+         * wider for its heavy tail. When the wide one fits clearly better and lies apart, alternate
+         * particles take it: the weights of the next updates decide. */
         search_prior_t pr[2] = {{pred, SEARCH_LINEAR_M / 3.0, SEARCH_ANGULAR_RAD / 3.0},
                                 {pred, SEARCH_LINEAR_M, SEARCH_ANGULAR_RAD}};
         if (odom_step) {
             const double dt = hypot(step.x_m, step.y_m), dr = fabs(step.yaw_rad);
             pr[0].sigma_t_m = SIGMA_T0_M + SIGMA_T_PER_M * dt;
             pr[0].sigma_r_rad = SIGMA_R0_RAD + SIGMA_R_PER_RAD * dr + SIGMA_R_PER_M * dt;
-            pr[1].sigma_t_m = WEAK_PRIOR_SCALE * pr[0].sigma_t_m;
+            pr[1].sigma_t_m = fmax(WEAK_PRIOR_SCALE * pr[0].sigma_t_m, WEAK_SIGMA_T0_M + WEAK_SIGMA_T_PER_M * dt);
             pr[1].sigma_r_rad = WEAK_PRIOR_SCALE * pr[0].sigma_r_rad;
         }
         rs_pose2_t match[2];
@@ -661,19 +718,20 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
             }
         }
         const rs_pose2_t d = rs_pose_between(match[0], match[1]);
-        const uint32_t split = ok[1] && (hypot(d.x_m, d.y_m) > SPLIT_LINEAR_M ||
-                                         fabs(d.yaw_rad) > SPLIT_ANGULAR_RAD);
+        const uint32_t wide_wins = ok[1] && raw[1] > raw[0] + SWITCH_MIN_GAIN;
+        const uint32_t split = wide_wins && (hypot(d.x_m, d.y_m) > SPLIT_LINEAR_M ||
+                                             fabs(d.yaw_rad) > SPLIT_ANGULAR_RAD);
         f->corrections += ok[0];
         f->splits += split;
         const rs_pose2_t mstep[2] = {rs_pose_between(f->track, match[0]),
                                      rs_pose_between(f->track, match[1])};
-        /* An unmatched step is the odometry's: gmapping's full motion noise. */
-        const double scale[2] = {ok[0] ? MATCHED_NOISE_SCALE : 1.0, MATCHED_NOISE_SCALE};
+        /* No noise here: the update's proposal draws each particle with the spread of all the
+         * travel since the last update, shaped by its own map. */
         for (uint32_t i = 0; i < f->n; ++i) {
             const uint32_t j = split && (i & 1u);
-            f->p[i].pose = draw_from_motion(f, f->p[i].pose, mstep[j], scale[j]);
+            f->p[i].pose = rs_pose_compose(f->p[i].pose, mstep[j]);
         }
-        f->track = ok[1] && raw[1] > raw[0] + SWITCH_MIN_GAIN ? match[1] : match[0];
+        f->track = wide_wins ? match[1] : match[0];
     }
     if (!update) {
         f->linear_m = linear;
@@ -691,15 +749,24 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
 
     double best_score = 0.0;
     if (!first) {
+        /* The proposal's motion prior: the motion model's spread over the travel since the last
+         * update, shrunk as for a matched step; without odometry, the pre-search's window. */
+        double sigma_t = SEARCH_LINEAR_M / 3.0, sigma_r = SEARCH_ANGULAR_RAD / 3.0;
+        if (odom_step) {
+            sigma_t = MATCHED_TRANSLATION_NOISE_SCALE * (f->rc.srr * linear + f->rc.str * angular);
+            sigma_r = MATCHED_NOISE_SCALE * (f->rc.stt * angular + f->rc.srt * linear);
+        }
+        if (sigma_t < PROPOSAL_LINEAR_M) sigma_t = PROPOSAL_LINEAR_M;
+        if (sigma_r < PROPOSAL_ANGULAR_RAD) sigma_r = PROPOSAL_ANGULAR_RAD;
         for (uint32_t i = 0; i < f->n; ++i) {
             particle_t *p = &f->p[i];
+            const rs_pose2_t prior = p->pose;
             rs_pose2_t matched = p->pose;
             double sc = hill_climb(f, &p->map, &matched, in->points, n);
             if (sc > f->rc.minimum_score) {
                 p->pose = matched;
             }
-            double l;
-            evaluate(f, &p->map, p->pose, in->points, n, &l);
+            const double l = sample_proposal(f, p, p->pose, prior, sigma_t, sigma_r, in->points, n);
             p->weight += l;
             p->weight_sum += l;
         }

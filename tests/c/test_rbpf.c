@@ -1,5 +1,5 @@
 /* RBPF front-end through the internal contract: tracking on a synthetic loop with drifting
- * odometry, the motion model's spread, selective resampling, seeded determinism, no heap after
+ * odometry, the improved proposal's spread, selective resampling, seeded determinism, no heap after
  * init, arena/time/capacity refusals, anchoring of motion-filtered scans, odometry errors beyond the
  * hill climbing's reach, stale odometry samples. */
 #include <setjmp.h>
@@ -121,29 +121,39 @@ static void test_rbpf_tracks_loop_with_drifting_odometry(void **state)
     run_close(&r);
 }
 
-static void test_rbpf_motion_model_spreads_as_gmapping(void **state)
+/* Two parallel walls 2 m apart, 8 m long, seen from (x, 0) out to +-range_m along the corridor. */
+static uint32_t corridor_scan(rs_point2f_t *pts, double range_m)
+{
+    uint32_t n = 0;
+    for (double x = -range_m; x <= range_m + 1e-9; x += 0.05) {
+        pts[n++] = (rs_point2f_t){(float)x, 1.025f};
+        pts[n++] = (rs_point2f_t){(float)x, -0.975f};
+    }
+    return n;
+}
+
+/* The improved proposal: in a corridor the scan pins y and yaw, not x, so after an update the
+ * particles spread along the corridor as the motion prior does and stay tight across it. */
+static void test_rbpf_proposal_spreads_along_a_corridor_only(void **state)
 {
     (void)state;
-    enum { N = 1000 };
+    enum { N = 400 };
     rs_config_t cfg = test_config(N, 9);
-    cfg.rbpf.map_size_cells = 64;
-    cfg.rbpf.linear_update_m = 10.0f;
-    cfg.rbpf.angular_update_rad = 6.0f;
+    cfg.rbpf.map_size_cells = 256;
+    cfg.rbpf.linear_update_m = 0.5f;
     cfg.max_nodes = 16;
     rbpf_run_t r;
     run_open(&r, &cfg);
-    static rs_point2f_t ring[32];
-    for (int k = 0; k < 32; ++k) {
-        ring[k].x_m = (float)cos(k * RS_PI / 16.0);
-        ring[k].y_m = (float)sin(k * RS_PI / 16.0);
-    }
-    rs_frontend_input_t in = {0, ring, 32, {0.0, 0.0, 0.0}, 1};
+    static rs_point2f_t pts[FE_BEAMS];
+    const uint32_t first = corridor_scan(pts, 4.0);
+    rs_frontend_input_t in = {0, pts, first, {0.0, 0.0, 0.0}, 1};
     rs_scan_result_t res;
     assert_int_equal(rs_rbpf_add(r.f, &in, &res), 1);
-    /* One odometry step of 1 m straight ahead: sigma_x = srr, sigma_y = 0.3 srr, sigma_yaw = srt. */
+    /* 1 m ahead by the odometry; the robot sees the same walls, shorter: x is ambiguous. */
     in.stamp_us = 1000;
     in.odom.x_m = 1.0;
-    assert_int_equal(rs_rbpf_add(r.f, &in, &res), 0);
+    in.num_points = corridor_scan(pts, 2.0);
+    assert_int_equal(rs_rbpf_add(r.f, &in, &res), 1);
     double sx = 0, sy = 0, st = 0, sxx = 0, syy = 0, stt = 0;
     for (uint32_t i = 0; i < N; ++i) {
         rs_pose2_t p;
@@ -153,10 +163,11 @@ static void test_rbpf_motion_model_spreads_as_gmapping(void **state)
     }
     double mx = sx / N, my = sy / N, mt = st / N;
     double dx = sqrt(sxx / N - mx * mx), dy = sqrt(syy / N - my * my), dt = sqrt(stt / N - mt * mt);
-    assert_true(fabs(mx - 1.0) < 0.015 && fabs(my) < 0.01 && fabs(mt) < 0.03);
-    assert_true(dx > 0.09 && dx < 0.11);
-    assert_true(dy > 0.027 && dy < 0.033);
-    assert_true(dt > 0.18 && dt < 0.22);
+    assert_true(fabs(mx - 1.0) < 0.03 && fabs(my) < 0.005 && fabs(mt) < 0.003);
+    /* Along: the prior's 5 cm on the proposal's +-5 cm grid; across and in yaw: the walls. */
+    assert_true(dx > 0.025 && dx < 0.06);
+    assert_true(dy < dx / 4.0);
+    assert_true(dt < 0.005);
     assert_int_equal(rs_rbpf_particle_pose(r.f, N, &(rs_pose2_t){0}), RS_ERR_INVALID_ARG);
     run_close(&r);
 }
@@ -175,10 +186,12 @@ static void test_rbpf_resamples_only_below_threshold(void **state)
     assert_int_equal(rs_rbpf_resamples(r.f), 0);
     run_close(&r);
 
-    cfg.rbpf.resample_threshold = 1.0f; /* Neff < N after every update with distinct weights */
+    /* Neff < N after every update with distinct weights: all but the first, whose particles are
+     * still one (same pose, same map: equal weights). */
+    cfg.rbpf.resample_threshold = 1.0f;
     run_open(&r, &cfg);
     assert_int_equal(feed(&r, 0, N, 1), nodes);
-    assert_int_equal(rs_rbpf_resamples(r.f), nodes - 1u);
+    assert_int_equal(rs_rbpf_resamples(r.f), nodes - 2u);
     run_close(&r);
 }
 
@@ -400,7 +413,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_rbpf_tracks_loop_with_drifting_odometry),
-        cmocka_unit_test(test_rbpf_motion_model_spreads_as_gmapping),
+        cmocka_unit_test(test_rbpf_proposal_spreads_along_a_corridor_only),
         cmocka_unit_test(test_rbpf_resamples_only_below_threshold),
         cmocka_unit_test(test_rbpf_seed_decides_poses),
         cmocka_unit_test(test_rbpf_does_not_allocate_after_init),
