@@ -60,7 +60,8 @@ $(BUILD)/.apt-stamp: Makefile $(wildcard mk/*.mk)
 
 .venv/.stamp: host_tools/pyproject.toml $(BUILD)/.apt-stamp
 	@test -x .venv/bin/python || python3 -m venv .venv
-	@.venv/bin/python -m pip install -q --upgrade pip >/dev/null
+	@# A newer pip is welcome, not required: a failed upgrade (index hiccup) keeps the venv's own.
+	@.venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || echo "deps: pip upgrade failed; continuing with the venv's pip"
 	@.venv/bin/python -m pip install -q -e 'host_tools[dev,dask,usb,bench]'
 	@touch $@
 
