@@ -167,6 +167,14 @@ uint32_t rs_bnb_top_level(float linear_window_m, float resolution_m, uint32_t ma
     return top;
 }
 
+/* Inserts c into list[0..*n), kept in ascending score (best last, to be popped first). */
+static inline void insert_by_score(rs_bnb_candidate_t *list, uint32_t *n, rs_bnb_candidate_t c)
+{
+    uint32_t j = (*n)++;
+    while (j > 0 && list[j - 1].score > c.score) { list[j] = list[j - 1]; --j; }
+    list[j] = c;
+}
+
 uint32_t rs_bnb_search_offsets(rs_bnb_scratch_t *scr, int32_t lin, int32_t top, rs_bnb_bound_fn bound,
                                const void *ctx, float *best, rs_bnb_candidate_t *winner)
 {
@@ -179,10 +187,7 @@ uint32_t rs_bnb_search_offsets(rs_bnb_scratch_t *scr, int32_t lin, int32_t top, 
         for (int32_t dx = -lin; dx <= lin; dx += top_w) {
             float sc = bound(ctx, top, dx, dy);
             if (sc <= *best) continue;
-            rs_bnb_candidate_t cd = {dx, dy, top, sc};
-            uint32_t j = nc++;
-            while (j > 0 && cand[j - 1].score > sc) { cand[j] = cand[j - 1]; --j; }
-            cand[j] = cd;
+            insert_by_score(cand, &nc, (rs_bnb_candidate_t){dx, dy, top, sc});
         }
     }
     /* Depth-first, best child first: pop from the end. */
@@ -203,10 +208,7 @@ uint32_t rs_bnb_search_offsets(rs_bnb_scratch_t *scr, int32_t lin, int32_t top, 
             if (dx > lin || dy > lin) continue;
             float sc = bound(ctx, lvl, dx, dy);
             if (sc <= *best) continue;
-            rs_bnb_candidate_t kd = {dx, dy, lvl, sc};
-            uint32_t j = nk++;
-            while (j > 0 && kids[j - 1].score > sc) { kids[j] = kids[j - 1]; --j; }
-            kids[j] = kd;
+            insert_by_score(kids, &nk, (rs_bnb_candidate_t){dx, dy, lvl, sc});
         }
         RS_ASSERT(nc + nk <= scr->max_candidates);
         for (uint32_t q = 0; q < nk; ++q) cand[nc++] = kids[q];

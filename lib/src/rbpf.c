@@ -492,6 +492,15 @@ static void pre_search(rs_rbpf_t *f, const rs_lomap_t *m, const search_prior_t *
     }
 }
 
+/* The k-th pose of the proposal's 3 x 3 x 3 grid, as (x, y, yaw) offsets: x fastest, yaw slowest. */
+#define PROPOSAL_POSES 27u
+static void proposal_offset(uint32_t k, double o[3])
+{
+    o[0] = ((int32_t)(k % 3u) - 1) * PROPOSAL_LINEAR_M;
+    o[1] = ((int32_t)(k / 3u % 3u) - 1) * PROPOSAL_LINEAR_M;
+    o[2] = ((int32_t)(k / 9u) - 1) * PROPOSAL_ANGULAR_RAD;
+}
+
 /* Grisetti et al.'s improved proposal: the scan likelihood around a particle's matched pose times
  * its motion prior, on a 3 x 3 x 3 grid of PROPOSAL_LINEAR_M and PROPOSAL_ANGULAR_RAD steps, is
  * fitted by a Gaussian and the particle is drawn from it. Along a corridor the likelihood is flat
@@ -502,39 +511,34 @@ static double sample_proposal(rs_rbpf_t *f, particle_t *p, rs_pose2_t mode, rs_p
                               double sigma_t_m, double sigma_r_rad, const rs_point2f_t *pts,
                               uint32_t n)
 {
-    double lk[27], ox[27], oy[27], ot[27];
+    double lk[PROPOSAL_POSES];
     double lmax = -INFINITY;
-    uint32_t k = 0;
     const double it = 1.0 / sigma_t_m, ir = 1.0 / sigma_r_rad;
-    for (int32_t a = -1; a <= 1; ++a) {
-        for (int32_t j = -1; j <= 1; ++j) {
-            for (int32_t i = -1; i <= 1; ++i, ++k) {
-                rs_pose2_t x = {mode.x_m + i * PROPOSAL_LINEAR_M, mode.y_m + j * PROPOSAL_LINEAR_M,
-                                rs_wrap_angle(mode.yaw_rad + a * PROPOSAL_ANGULAR_RAD)};
-                double l;
-                evaluate(f, &p->map, x, pts, n, &l);
-                const double ex = (x.x_m - prior.x_m) * it, ey = (x.y_m - prior.y_m) * it;
-                const double er = rs_wrap_angle(x.yaw_rad - prior.yaw_rad) * ir;
-                lk[k] = l - 0.5 * (ex * ex + ey * ey + er * er);
-                ox[k] = i * PROPOSAL_LINEAR_M;
-                oy[k] = j * PROPOSAL_LINEAR_M;
-                ot[k] = a * PROPOSAL_ANGULAR_RAD;
-                if (lk[k] > lmax) lmax = lk[k];
-            }
-        }
+    for (uint32_t k = 0; k < PROPOSAL_POSES; ++k) {
+        double o[3];
+        proposal_offset(k, o);
+        rs_pose2_t x = {mode.x_m + o[0], mode.y_m + o[1], rs_wrap_angle(mode.yaw_rad + o[2])};
+        double l;
+        evaluate(f, &p->map, x, pts, n, &l);
+        const double ex = (x.x_m - prior.x_m) * it, ey = (x.y_m - prior.y_m) * it;
+        const double er = rs_wrap_angle(x.yaw_rad - prior.yaw_rad) * ir;
+        lk[k] = l - 0.5 * (ex * ex + ey * ey + er * er);
+        if (lk[k] > lmax) lmax = lk[k];
     }
     double sw = 0.0, m[3] = {0.0, 0.0, 0.0};
-    for (k = 0; k < 27u; ++k) {
+    for (uint32_t k = 0; k < PROPOSAL_POSES; ++k) {
+        double o[3];
+        proposal_offset(k, o);
         lk[k] = exp(lk[k] - lmax);
         sw += lk[k];
-        m[0] += lk[k] * ox[k];
-        m[1] += lk[k] * oy[k];
-        m[2] += lk[k] * ot[k];
+        for (uint32_t c = 0; c < 3u; ++c) m[c] += lk[k] * o[c];
     }
     for (uint32_t c = 0; c < 3u; ++c) m[c] /= sw;
     double cov[3][3] = {{0.0}};
-    for (k = 0; k < 27u; ++k) {
-        const double d[3] = {ox[k] - m[0], oy[k] - m[1], ot[k] - m[2]};
+    for (uint32_t k = 0; k < PROPOSAL_POSES; ++k) {
+        double o[3];
+        proposal_offset(k, o);
+        const double d[3] = {o[0] - m[0], o[1] - m[1], o[2] - m[2]};
         for (uint32_t r = 0; r < 3u; ++r) {
             for (uint32_t c = 0; c <= r; ++c) cov[r][c] += lk[k] * d[r] * d[c];
         }

@@ -61,16 +61,22 @@ static void run_open(rbpf_run_t *r, const rs_config_t *cfg)
 
 static void run_close(rbpf_run_t *r) { free(r->buf); }
 
+/* Adds frame k; returns 1 when it became a node, 0 when it was motion-filtered. */
+static rs_status_t add_frame(rbpf_run_t *r, uint32_t k, uint32_t with_odom, rs_scan_result_t *res)
+{
+    rs_frontend_input_t in = fe_input(&g_frames[k], with_odom);
+    rs_status_t st = rs_rbpf_add(r->f, &in, res);
+    assert_true(st == 0 || st == 1);
+    return st;
+}
+
 /* Feeds frames [from, to); returns the number inserted as nodes. */
 static uint32_t feed(rbpf_run_t *r, uint32_t from, uint32_t to, uint32_t with_odom)
 {
     uint32_t nodes = 0;
     for (uint32_t k = from; k < to; ++k) {
-        rs_frontend_input_t in = fe_input(&g_frames[k], with_odom);
         rs_scan_result_t res;
-        rs_status_t st = rs_rbpf_add(r->f, &in, &res);
-        assert_true(st == 0 || st == 1);
-        nodes += (uint32_t)st;
+        nodes += (uint32_t)add_frame(r, k, with_odom, &res);
         /* Every scan is anchored: node pose (best particle) composed with pose_in_node. */
         rs_pose2_t node;
         assert_int_equal(rs_rbpf_node(r->f, res.node_index, NULL, &node), RS_OK);
@@ -352,10 +358,8 @@ static void test_rbpf_pre_search_absorbs_large_odometry_errors(void **state)
     run_open(&r, &cfg);
     double worst_m = 0.0, worst_rad = 0.0;
     for (uint32_t k = 0; k < N; ++k) {
-        rs_frontend_input_t in = fe_input(&g_frames[k], 1);
         rs_scan_result_t res;
-        rs_status_t st = rs_rbpf_add(r.f, &in, &res);
-        assert_true(st == 0 || st == 1);
+        (void)add_frame(&r, k, 1, &res);
         const rs_pose2_t t = g_frames[k].truth;
         worst_m = fmax(worst_m, hypot(res.pose.x_m - t.x_m, res.pose.y_m - t.y_m));
         worst_rad = fmax(worst_rad, fabs(rs_wrap_angle(res.pose.yaw_rad - t.yaw_rad)));
@@ -388,10 +392,8 @@ static void test_rbpf_stale_odometry_scan_follows_the_wide_match(void **state)
     double worst_stale_m = 0.0;
     uint32_t stale_filtered = 0, stale_close = 0;
     for (uint32_t k = 0; k < N; ++k) {
-        rs_frontend_input_t in = fe_input(&g_frames[k], 1);
         rs_scan_result_t res;
-        rs_status_t st = rs_rbpf_add(r.f, &in, &res);
-        assert_true(st == 0 || st == 1);
+        rs_status_t st = add_frame(&r, k, 1, &res);
         if (k % 5u == 2u && st == 0) {
             const rs_pose2_t t = g_frames[k].truth;
             const double e = hypot(res.pose.x_m - t.x_m, res.pose.y_m - t.y_m);
