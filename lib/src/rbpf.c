@@ -20,7 +20,7 @@
  * particles that died (only the known region is copied). Trajectories: one pose array per
  * particle, copied with the map. Memory, dominated by the maps:
  *   particles x (map_size^2 + 24 x max_nodes) + 1.25 x map_size^2 (pre-search fields)
- *   + map_size^2 / 8 + 8 x max_nodes + 24 x max_beams + 4 x (2 x 0.9 m / delta + 1)^2
+ *   + map_size^2 / 8 + 8 x max_nodes + 16 x max_beams + 4 x (2 x 0.9 m / delta + 1)^2
  * Defaults (30 particles, 1600 cells = 80 m at 5 cm): about 83 MB.
  * Without odometry the motion prior is the widest window and every scan is an update.
  */
@@ -35,7 +35,6 @@
 
 #define LO_HIT 4
 #define LO_MISS (-1)
-#define FREE_CELL_RATIO 1.41421356237309515 /* gmapping's m_freeCellRatio: the free probe sqrt(2) cells back */
 #define NULL_LIKELIHOOD (-0.5)              /* gmapping's m_nullLikelihood for a beam without match */
 #define MAX_CLIMB_ROUNDS 200u               /* bounds the hill climbing: 6 scores per round */
 /* The climb refines the pre-search's pose: it stays within a few of its steps of its start, so a
@@ -104,7 +103,6 @@ struct rs_rbpf {
     rs_lomap_update_t update;
     uint8_t *marks;
     rs_point2f_t *world;    /* scratch: the scan in the map frame */
-    rs_point2f_t *probe;    /* scratch: the free probe of each beam, robot frame */
     rs_point2f_t *sparse;   /* scratch: the scan thinned for the pre-search */
     double *w;              /* scratch: normalised weights */
     uint32_t *count;        /* scratch: children per particle at resampling */
@@ -162,7 +160,6 @@ static rs_status_t build(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *a)
     }
     f.marks = RS_ARENA_NEW(a, uint8_t, rs_lomap_marks_bytes(rc->map_size_cells, rc->map_size_cells));
     f.world = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
-    f.probe = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     f.sparse = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     f.w = RS_ARENA_NEW(a, double, f.n);
     f.count = RS_ARENA_NEW(a, uint32_t, f.n);
@@ -172,7 +169,7 @@ static rs_status_t build(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *a)
     f.field = RS_ARENA_NEW(a, uint8_t, (size_t)rc->map_size_cells * rc->map_size_cells);
     f.coarse = RS_ARENA_NEW(a, uint8_t, (size_t)(rc->map_size_cells / 2u) * (rc->map_size_cells / 2u));
     f.sums = RS_ARENA_NEW(a, uint32_t, (size_t)side * side);
-    RS_VERIFY(f.marks != NULL && f.world != NULL && f.probe != NULL && f.sparse != NULL && f.w != NULL &&
+    RS_VERIFY(f.marks != NULL && f.world != NULL && f.sparse != NULL && f.w != NULL &&
                   f.count != NULL && f.stamps != NULL && f.field != NULL && f.coarse != NULL &&
                   f.sums != NULL,
               RS_ERR_NO_MEMORY);
@@ -227,8 +224,12 @@ static inline int32_t fast_floor(double v)
 }
 
 /* gmapping's score / likelihoodAndScore: for each beam the nearest occupied cell within
- * +-kernelSize of the endpoint whose free probe (one step back along the beam) is not occupied;
- * d is the distance from the endpoint to that cell's centre. */
+ * +-kernelSize of the endpoint; d is the distance from the endpoint to that cell's centre.
+ * gmapping counts only front-surface cells (whose neighbour back toward the sensor is free). Not
+ * here: a wall blurred over several cells has its front surface short of the wall, and matching
+ * it pulls each pose back from the walls ahead, so with a forward-looking laser the travel comes
+ * out short (Radish logs, scans a metre apart: 0.2-0.8 % of the distance with that test, -0.3 to
+ * +0.05 % without). The price is a flatter likelihood on sharp, thin walls. */
 static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
                        const rs_point2f_t *pts, uint32_t n, double *likelihood)
 {
@@ -242,23 +243,15 @@ static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
     for (uint32_t k = 0; k < n; ++k) {
         double hx = c * pts[k].x_m - s * pts[k].y_m + pose.x_m;
         double hy = s * pts[k].x_m + c * pts[k].y_m + pose.y_m;
-        double fx = c * f->probe[k].x_m - s * f->probe[k].y_m + pose.x_m;
-        double fy = s * f->probe[k].x_m + c * f->probe[k].y_m + pose.y_m;
         int32_t ihx = fast_floor((hx - m->origin_x_m) * inv_res);
         int32_t ihy = fast_floor((hy - m->origin_y_m) * inv_res);
-        int32_t ox = fast_floor((fx - m->origin_x_m) * inv_res) - ihx;
-        int32_t oy = fast_floor((fy - m->origin_y_m) * inv_res) - ihy;
         double best = INFINITY;
         for (int32_t yy = -ks; yy <= ks; ++yy) {
-            int32_t cy = ihy + yy, py = cy + oy;
+            int32_t cy = ihy + yy;
             if (cy < 0 || cy >= h) continue;
             for (int32_t xx = -ks; xx <= ks; ++xx) {
-                int32_t cx = ihx + xx, px = cx + ox;
+                int32_t cx = ihx + xx;
                 if (cx < 0 || cx >= w || cells[(size_t)cy * (size_t)w + (size_t)cx] <= 0) continue;
-                if (px >= 0 && py >= 0 && px < w && py < h &&
-                    cells[(size_t)py * (size_t)w + (size_t)px] > 0) {
-                    continue;
-                }
                 double dx = hx - (m->origin_x_m + (cx + 0.5) * res);
                 double dy = hy - (m->origin_y_m + (cy + 0.5) * res);
                 double d2 = dx * dx + dy * dy;
@@ -668,13 +661,6 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     f->last_has_odom = in->has_odom;
     memset(res, 0, sizeof *res);
     const uint32_t n = in->num_points;
-    const double free_step = FREE_CELL_RATIO * f->rc.resolution_m;
-    for (uint32_t k = 0; k < n; ++k) {
-        double r = hypot(in->points[k].x_m, in->points[k].y_m);
-        double t = r > free_step ? 1.0 - free_step / r : 0.0;
-        f->probe[k].x_m = (float)(in->points[k].x_m * t);
-        f->probe[k].y_m = (float)(in->points[k].y_m * t);
-    }
     if (first) {
         rs_pose2_t start = in->has_odom ? in->odom : rs_pose_identity();
         f->track = start;

@@ -117,8 +117,11 @@ static void test_rbpf_tracks_loop_with_drifting_odometry(void **state)
     assert_int_equal(rs_rbpf_num_nodes(r.f), nodes);
     double max_pos, mean_pos;
     node_errors(&r, &max_pos, &mean_pos);
-    assert_true(max_pos < 0.08);
-    assert_true(mean_pos < 0.04);
+    /* Odometry is off by over a metre. The symmetric match kernel (rbpf.c, evaluate) pins these
+     * thin walls less sharply than gmapping's front-surface test did: over seeds 1-10 the worst
+     * node is 8-15 cm off and the mean 4-7 cm (with that test: 4-9 and 2-4 cm). */
+    assert_true(max_pos < 0.15);
+    assert_true(mean_pos < 0.075);
     rs_slam_stats_t st;
     memset(&st, 0, sizeof st);
     rs_rbpf_fill_stats(r.f, &st);
@@ -158,7 +161,7 @@ static void test_rbpf_proposal_spreads_along_a_corridor_only(void **state)
     /* 1 m ahead by the odometry; the robot sees the same walls, shorter: x is ambiguous. */
     in.stamp_us = 1000;
     in.odom.x_m = 1.0;
-    in.num_points = corridor_scan(pts, 2.0);
+    in.num_points = corridor_scan(pts, 3.0);
     assert_int_equal(rs_rbpf_add(r.f, &in, &res), 1);
     double sx = 0, sy = 0, st = 0, sxx = 0, syy = 0, stt = 0;
     for (uint32_t i = 0; i < N; ++i) {
@@ -170,10 +173,11 @@ static void test_rbpf_proposal_spreads_along_a_corridor_only(void **state)
     double mx = sx / N, my = sy / N, mt = st / N;
     double dx = sqrt(sxx / N - mx * mx), dy = sqrt(syy / N - my * my), dt = sqrt(stt / N - mt * mt);
     assert_true(fabs(mx - 1.0) < 0.03 && fabs(my) < 0.005 && fabs(mt) < 0.003);
-    /* Along: the prior's 5 cm on the proposal's +-5 cm grid; across and in yaw: the walls. */
+    /* Along: the prior's 5 cm on the proposal's +-5 cm grid; across and in yaw: the walls (the
+     * motion prior alone would leave 0.0074 rad in yaw on the proposal's +-0.01 rad grid). */
     assert_true(dx > 0.025 && dx < 0.06);
     assert_true(dy < dx / 4.0);
-    assert_true(dt < 0.005);
+    assert_true(dt < 0.006);
     assert_int_equal(rs_rbpf_particle_pose(r.f, N, &(rs_pose2_t){0}), RS_ERR_INVALID_ARG);
     run_close(&r);
 }
@@ -338,7 +342,8 @@ static void test_rbpf_refuses_updates_when_node_pool_full(void **state)
 
 /* Scans 0.8 m apart whose odometry steps are off by 0.6 m and 40 degrees every sixth scan (a
  * mis-paired odometry sample): far beyond the hill climbing's basin, within the wide prior's
- * windows. Every scan's pose stays on the truth; the jumps go to the wide prior's match. */
+ * windows. Every scan's pose stays within the drift of the travel; the jumps go to the wide
+ * prior's match. */
 static void test_rbpf_pre_search_absorbs_large_odometry_errors(void **state)
 {
     (void)state;
@@ -364,7 +369,8 @@ static void test_rbpf_pre_search_absorbs_large_odometry_errors(void **state)
         worst_m = fmax(worst_m, hypot(res.pose.x_m - t.x_m, res.pose.y_m - t.y_m));
         worst_rad = fmax(worst_rad, fabs(rs_wrap_angle(res.pose.yaw_rad - t.yaw_rad)));
     }
-    assert_true(worst_m < 0.1);
+    /* The worst is the drift of 24 m of travel (12 cm at the end), not a jump. */
+    assert_true(worst_m < 0.15);
     assert_true(worst_rad < 0.03);
     uint32_t searches, matched, splits;
     rs_rbpf_search_counts(r.f, &searches, &matched, &splits);
