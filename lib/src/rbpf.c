@@ -229,9 +229,12 @@ static inline int32_t fast_floor(double v)
  * here: a wall blurred over several cells has its front surface short of the wall, and matching
  * it pulls each pose back from the walls ahead, so with a forward-looking laser the travel comes
  * out short (Radish logs, scans a metre apart: 0.2-0.8 % of the distance with that test, -0.3 to
- * +0.05 % without). The price is a flatter likelihood on sharp, thin walls. */
+ * +0.05 % without). The price is a flatter likelihood on sharp, thin walls.
+ * RETURNS the score sum exp(-d^2/sigma) (the climb's objective) or the likelihood sum -d^2/lsigma
+ * (the proposal's): no caller needs both, and the score's exp per beam is the costly part. */
+typedef enum { FIT_SCORE, FIT_LIKELIHOOD } fit_t;
 static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
-                       const rs_point2f_t *pts, uint32_t n, double *likelihood)
+                       const rs_point2f_t *pts, uint32_t n, fit_t fit)
 {
     const double c = cos(pose.yaw_rad), s = sin(pose.yaw_rad);
     const double res = m->resolution_m, inv_res = 1.0 / res;
@@ -239,7 +242,7 @@ static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
     const int32_t ks = (int32_t)f->rc.kernel_size;
     const int8_t *cells = (const int8_t *)m->cells;
     const int32_t w = (int32_t)m->width, h = (int32_t)m->height;
-    double score = 0.0, l = 0.0;
+    double sum = 0.0;
     for (uint32_t k = 0; k < n; ++k) {
         double hx = c * pts[k].x_m - s * pts[k].y_m + pose.x_m;
         double hy = s * pts[k].x_m + c * pts[k].y_m + pose.y_m;
@@ -258,17 +261,13 @@ static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
                 if (d2 < best) best = d2;
             }
         }
-        if (best < INFINITY) {
-            score += exp(-best * inv_sigma);
-            l -= best * inv_lsigma;
-        } else {
-            l += NULL_LIKELIHOOD * inv_lsigma;
+        if (fit == FIT_LIKELIHOOD) {
+            sum += best < INFINITY ? -best * inv_lsigma : NULL_LIKELIHOOD * inv_lsigma;
+        } else if (best < INFINITY) {
+            sum += exp(-best * inv_sigma);
         }
     }
-    if (likelihood != NULL) {
-        *likelihood = l;
-    }
-    return score;
+    return sum;
 }
 
 /* gmapping's ScanMatcher::optimize: greedy moves of +-lstep in x and y and +-astep in yaw (map
@@ -278,7 +277,7 @@ static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *po
 {
     double ldelta = f->rc.lstep, adelta = f->rc.astep;
     rs_pose2_t current = *pose;
-    double current_score = evaluate(f, m, current, pts, n, NULL);
+    double current_score = evaluate(f, m, current, pts, n, FIT_SCORE);
     double best_score = -1.0;
     uint32_t refinement = 0;
     for (uint32_t round = 0; round < MAX_CLIMB_ROUNDS; ++round) {
@@ -304,7 +303,7 @@ static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *po
                 fabs(local.yaw_rad - pose->yaw_rad) > CLIMB_MAX_ANGULAR_RAD) {
                 continue;
             }
-            double sc = evaluate(f, m, local, pts, n, NULL);
+            double sc = evaluate(f, m, local, pts, n, FIT_SCORE);
             if (sc > current_score) {
                 current_score = sc;
                 best_local = local;
@@ -511,8 +510,7 @@ static double sample_proposal(rs_rbpf_t *f, particle_t *p, rs_pose2_t mode, rs_p
         double o[3];
         proposal_offset(k, o);
         rs_pose2_t x = {mode.x_m + o[0], mode.y_m + o[1], rs_wrap_angle(mode.yaw_rad + o[2])};
-        double l;
-        evaluate(f, &p->map, x, pts, n, &l);
+        const double l = evaluate(f, &p->map, x, pts, n, FIT_LIKELIHOOD);
         const double ex = (x.x_m - prior.x_m) * it, ey = (x.y_m - prior.y_m) * it;
         const double er = rs_wrap_angle(x.yaw_rad - prior.yaw_rad) * ir;
         lk[k] = l - 0.5 * (ex * ex + ey * ey + er * er);
@@ -766,7 +764,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
         }
         f->best = best_particle(f);
         f->track = f->p[f->best].pose;
-        best_score = evaluate(f, &f->p[f->best].map, f->track, in->points, n, NULL);
+        best_score = evaluate(f, &f->p[f->best].map, f->track, in->points, n, FIT_SCORE);
     }
     const uint32_t idx = f->num_nodes++;
     f->stamps[idx] = in->stamp_us;
