@@ -91,6 +91,7 @@ static const rs_config_key_t k_keys[] = {
     F32(115, "rbpf.delta", rbpf.resolution_m, 0.005, 1.0, 0.05, "map cell (m)"),
     U32(116, "rbpf.map_size", rbpf.map_size_cells, 64, 16384, 1600, "map side (cells)"),
     F32(117, "rbpf.minimumScore", rbpf.minimum_score, 0.0, 100000.0, 0.0, "matched pose kept only above this score (sum over beams)"),
+    F32(118, "rbpf.map_pool", rbpf.map_pool, 2.0, 1000.0, 8.0, "map tiles shared by all particles, in full maps"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

@@ -28,29 +28,16 @@ void rs_lomap_reset(rs_lomap_t *m, double cx_m, double cy_m)
     m->max_ix = m->max_iy = INT32_MIN;
 }
 
-static inline int32_t clamp_i32(int32_t v, int32_t lo, int32_t hi)
+/* Applies one update to a cell; the caller's marks already keep it to one change per scan. */
+static void lomap_touch(void *ctx, int32_t ix, int32_t iy, int32_t delta, const rs_lomap_update_t *u)
 {
-    return v < lo ? lo : (v > hi ? hi : v);
-}
-
-/* Applies one update to a cell unless the scan already changed it. */
-static inline void touch(rs_lomap_t *m, uint8_t *marks, uint32_t stride, int32_t ix, int32_t iy,
-                         int32_t delta, const rs_lomap_update_t *u)
-{
-    uint8_t *mb = &marks[(size_t)iy * stride + ((uint32_t)ix >> 3)];
-    uint8_t bit = (uint8_t)(1u << ((uint32_t)ix & 7u));
-    if (*mb & bit) {
-        return;
-    }
-    *mb |= bit;
+    rs_lomap_t *m = (rs_lomap_t *)ctx;
     size_t i = (size_t)iy * m->width + (size_t)ix;
     int32_t v = m->cell_bytes == 1 ? (int32_t)((int8_t *)m->cells)[i] : (int32_t)((int16_t *)m->cells)[i];
-    if (delta > 0) {
-        if (v >= u->hit_ceiling) {
-            return;
-        }
+    if (delta > 0 && v >= u->hit_ceiling) {
+        return;
     }
-    v = clamp_i32(v + delta, u->lo, u->hi);
+    v = rs_clamp_i32(v + delta, u->lo, u->hi);
     if (m->cell_bytes == 1) {
         ((int8_t *)m->cells)[i] = (int8_t)v;
     } else {
@@ -65,48 +52,8 @@ static inline void touch(rs_lomap_t *m, uint8_t *marks, uint32_t stride, int32_t
 uint32_t rs_lomap_insert(rs_lomap_t *m, const rs_lomap_update_t *u, double sx_m, double sy_m,
                          const rs_point2f_t *pts, uint32_t n, uint8_t *marks)
 {
-    const int32_t w = (int32_t)m->width, h = (int32_t)m->height;
-    const uint32_t stride = (m->width + 7u) / 8u;
-    uint32_t outside = 0;
-    int32_t x0 = rs_lomap_cell_x(m, sx_m), y0 = rs_lomap_cell_y(m, sy_m);
-    /* Every mark lies inside the box of the sensor and the endpoints: clear only that. */
-    int32_t bx0 = clamp_i32(x0, 0, w - 1), bx1 = bx0, by0 = clamp_i32(y0, 0, h - 1), by1 = by0;
-    for (uint32_t i = 0; i < n; ++i) {
-        int32_t ix = rs_lomap_cell_x(m, pts[i].x_m), iy = rs_lomap_cell_y(m, pts[i].y_m);
-        if (ix < 0 || iy < 0 || ix >= w || iy >= h) {
-            outside++;
-            int32_t cx = clamp_i32(ix, 0, w - 1), cy = clamp_i32(iy, 0, h - 1);
-            if (cx < bx0) bx0 = cx;
-            if (cx > bx1) bx1 = cx;
-            if (cy < by0) by0 = cy;
-            if (cy > by1) by1 = cy;
-            continue;
-        }
-        if (ix < bx0) bx0 = ix;
-        if (ix > bx1) bx1 = ix;
-        if (iy < by0) by0 = iy;
-        if (iy > by1) by1 = iy;
-        touch(m, marks, stride, ix, iy, u->hit, u);
-    }
-    for (uint32_t i = 0; i < n; ++i) {
-        int32_t x1 = rs_lomap_cell_x(m, pts[i].x_m), y1 = rs_lomap_cell_y(m, pts[i].y_m);
-        int32_t dx = x1 > x0 ? x1 - x0 : x0 - x1, dy = y1 > y0 ? y0 - y1 : y1 - y0;
-        int32_t stx = x0 < x1 ? 1 : -1, sty = y0 < y1 ? 1 : -1;
-        int32_t err = dx + dy, x = x0, y = y0;
-        while (x != x1 || y != y1) {
-            if (x >= 0 && y >= 0 && x < w && y < h) {
-                touch(m, marks, stride, x, y, u->miss, u);
-            }
-            int32_t e2 = 2 * err;
-            if (e2 >= dy) { err += dy; x += stx; }
-            if (e2 <= dx) { err += dx; y += sty; }
-        }
-    }
-    uint32_t b0 = (uint32_t)bx0 >> 3, b1 = (uint32_t)bx1 >> 3;
-    for (int32_t y = by0; y <= by1; ++y) {
-        memset(&marks[(size_t)y * stride + b0], 0, b1 - b0 + 1u);
-    }
-    return outside;
+    const rs_grid_geometry_t g = {m->width, m->height, m->resolution_m, m->origin_x_m, m->origin_y_m};
+    return rs_grid_insert_scan(&g, u, sx_m, sy_m, pts, n, marks, lomap_touch, m);
 }
 
 void rs_lomap_copy(rs_lomap_t *dst, const rs_lomap_t *src)
@@ -135,19 +82,37 @@ void rs_lomap_copy(rs_lomap_t *dst, const rs_lomap_t *src)
     dst->max_iy = src->max_iy;
 }
 
-void rs_lomap_extend_bounds(const rs_lomap_t *m, double box[4])
+static int32_t lomap_view_get(const rs_grid_view_t *v, int32_t ix, int32_t iy)
 {
-    if (m->min_ix > m->max_ix) {
+    return rs_lomap_get((const rs_lomap_t *)v->grid, ix, iy);
+}
+
+rs_grid_view_t rs_lomap_view(const rs_lomap_t *m)
+{
+    rs_grid_view_t v = {m, NULL, lomap_view_get, m->resolution_m, m->origin_x_m, m->origin_y_m,
+                        m->min_ix, m->min_iy, m->max_ix, m->max_iy};
+    return v;
+}
+
+void rs_grid_extend_bounds(const rs_grid_view_t *v, double box[4])
+{
+    if (v->min_ix > v->max_ix) {
         return;
     }
-    double x0 = m->origin_x_m + m->min_ix * (double)m->resolution_m;
-    double y0 = m->origin_y_m + m->min_iy * (double)m->resolution_m;
-    double x1 = m->origin_x_m + (m->max_ix + 1) * (double)m->resolution_m;
-    double y1 = m->origin_y_m + (m->max_iy + 1) * (double)m->resolution_m;
+    double x0 = v->origin_x_m + v->min_ix * (double)v->resolution_m;
+    double y0 = v->origin_y_m + v->min_iy * (double)v->resolution_m;
+    double x1 = v->origin_x_m + (v->max_ix + 1) * (double)v->resolution_m;
+    double y1 = v->origin_y_m + (v->max_iy + 1) * (double)v->resolution_m;
     if (x0 < box[0]) box[0] = x0;
     if (y0 < box[1]) box[1] = y0;
     if (x1 > box[2]) box[2] = x1;
     if (y1 > box[3]) box[3] = y1;
+}
+
+void rs_lomap_extend_bounds(const rs_lomap_t *m, double box[4])
+{
+    rs_grid_view_t v = rs_lomap_view(m);
+    rs_grid_extend_bounds(&v, box);
 }
 
 rs_status_t rs_lomap_box_to_raster(const double box[4], float res_m, uint32_t margin_cells,
@@ -174,31 +139,47 @@ static inline int16_t cell_state(int32_t v)
     return v > 0 ? STATE_OCCUPIED : (v < 0 ? STATE_FREE : STATE_UNKNOWN);
 }
 
+static inline int32_t view_cell_x(const rs_grid_view_t *v, double x_m)
+{
+    return (int32_t)floor((x_m - v->origin_x_m) / v->resolution_m);
+}
+static inline int32_t view_cell_y(const rs_grid_view_t *v, double y_m)
+{
+    return (int32_t)floor((y_m - v->origin_y_m) / v->resolution_m);
+}
+
 rs_status_t rs_lomap_render(const rs_lomap_t *m, rs_map_raster_t *r)
 {
-    RS_VERIFY(m != NULL && r != NULL && r->cells != NULL && r->scratch != NULL, RS_ERR_INVALID_ARG);
+    RS_VERIFY(m != NULL, RS_ERR_INVALID_ARG);
+    rs_grid_view_t v = rs_lomap_view(m);
+    return rs_grid_render(&v, r);
+}
+
+rs_status_t rs_grid_render(const rs_grid_view_t *v, rs_map_raster_t *r)
+{
+    RS_VERIFY(v != NULL && r != NULL && r->cells != NULL && r->scratch != NULL, RS_ERR_INVALID_ARG);
     RS_VERIFY(r->width > 0 && r->height > 0 && r->resolution_m > 0.0f, RS_ERR_INVALID_ARG);
-    const double rres = r->resolution_m, mres = m->resolution_m;
+    const double rres = r->resolution_m, mres = v->resolution_m;
     /* Pass 1: the map cell under each raster cell's centre (covers rasters finer than the map). */
     for (uint32_t ry = 0; ry < r->height; ++ry) {
         double y = r->origin_y_m + (ry + 0.5) * rres;
-        int32_t iy = rs_lomap_cell_y(m, y);
+        int32_t iy = view_cell_y(v, y);
         for (uint32_t rx = 0; rx < r->width; ++rx) {
             double x = r->origin_x_m + (rx + 0.5) * rres;
-            r->scratch[(size_t)ry * r->width + rx] = cell_state(rs_lomap_get(m, rs_lomap_cell_x(m, x), iy));
+            r->scratch[(size_t)ry * r->width + rx] = cell_state(v->get(v, view_cell_x(v, x), iy));
         }
     }
     /* Pass 2: the most occupied known map cell inside each raster cell (coarser rasters). */
-    if (m->min_ix <= m->max_ix) {
-        for (int32_t iy = m->min_iy; iy <= m->max_iy; ++iy) {
-            double y = m->origin_y_m + (iy + 0.5) * mres;
+    if (v->min_ix <= v->max_ix) {
+        for (int32_t iy = v->min_iy; iy <= v->max_iy; ++iy) {
+            double y = v->origin_y_m + (iy + 0.5) * mres;
             double fy = floor((y - r->origin_y_m) / rres);
             if (fy < 0.0 || fy >= (double)r->height) continue;
-            for (int32_t ix = m->min_ix; ix <= m->max_ix; ++ix) {
-                double x = m->origin_x_m + (ix + 0.5) * mres;
+            for (int32_t ix = v->min_ix; ix <= v->max_ix; ++ix) {
+                double x = v->origin_x_m + (ix + 0.5) * mres;
                 double fx = floor((x - r->origin_x_m) / rres);
                 if (fx < 0.0 || fx >= (double)r->width) continue;
-                int16_t s = cell_state(rs_lomap_get(m, ix, iy));
+                int16_t s = cell_state(v->get(v, ix, iy));
                 int16_t *d = &r->scratch[(size_t)fy * r->width + (size_t)fx];
                 if (s > *d) *d = s;
             }

@@ -16,12 +16,17 @@
  * node; the particle with the highest accumulated log-likelihood gives the node poses.
  *
  * Maps: one int8 log-odds grid per particle (hit +4, miss -1: a cell is occupied when more than
- * a fifth of the rays that reached it ended there), copied on resampling into the slots of the
- * particles that died (only the known region is copied). Trajectories: one pose array per
- * particle, copied with the map. Memory, dominated by the maps:
- *   particles x (map_size^2 + 24 x max_nodes) + 1.25 x map_size^2 (pre-search fields)
- *   + map_size^2 / 8 + 8 x max_nodes + 16 x max_beams + 4 x (2 x 0.9 m / delta + 1)^2
- * Defaults (30 particles, 1600 cells = 80 m at 5 cm): about 83 MB.
+ * a fifth of the rays that reached it ended there), kept as 32 x 32-cell tiles in one shared
+ * copy-on-write pool (tilemap.h): resampling copies a particle's tile table, not its cells, and
+ * an update duplicates only the shared tiles its scan changes, so the particles, descended from a
+ * few recent ancestors, store the building once and their recent differences apart. The pool
+ * holds rbpf.map_pool full maps (at least 2); when an update finds it short, the weakest
+ * particles become copies of the best (insert_all), as a resampling would make them. Trajectories:
+ * one pose array per particle, copied with the map. Memory:
+ *   map_pool x 1032 x tiles + particles x (4 x tiles + 24 x max_nodes) + 1.25 x map_size^2
+ *   (pre-search fields) + map_size^2 / 8 + 8 x max_nodes + 16 x max_beams
+ *   + 4 x (2 x 0.9 m / delta + 1)^2, with tiles = ceil(map_size / 32)^2.
+ * Defaults (30 particles, 1600 cells = 80 m at 5 cm, a pool of 8 maps): about 28 MB.
  * Without odometry the motion prior is the widest window and every scan is an update.
  */
 #include <math.h>
@@ -32,6 +37,7 @@
 #include "internal/math2d.h"
 #include "internal/rbpf.h"
 #include "internal/rng.h"
+#include "internal/tilemap.h"
 
 #define LO_HIT 4
 #define LO_MISS (-1)
@@ -89,7 +95,7 @@ typedef struct particle {
     rs_pose2_t pose;
     double weight;     /* log-likelihood since the last resampling */
     double weight_sum; /* log-likelihood over the whole run */
-    rs_lomap_t map;
+    rs_tilemap_t map;  /* tiles in the filter's pool, shared copy-on-write */
     rs_pose2_t *traj;  /* node poses, max_nodes */
 } particle_t;
 
@@ -99,6 +105,10 @@ struct rs_rbpf {
     uint32_t max_beams;
     uint32_t max_nodes;
     particle_t *p;
+    rs_tile_pool_t pool;
+    uint32_t map_tiles;     /* tiles of one full map */
+    uint32_t collapses;     /* particles replaced by the best one for want of pool tiles */
+    uint32_t peak_tiles;    /* most pool tiles in use after an update */
     rs_rng_t rng;
     rs_lomap_update_t update;
     uint8_t *marks;
@@ -146,10 +156,18 @@ static rs_status_t build(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *a)
     f.max_nodes = cfg->max_nodes;
     f.p = RS_ARENA_NEW(a, particle_t, f.n);
     RS_VERIFY(f.p != NULL, RS_ERR_NO_MEMORY);
+    /* Two full maps at least: with every particle a copy of the best, one scan can then still
+     * write a whole map's worth of tiles (see insert_all). */
+    RS_VERIFY(rc->map_pool >= 2.0f, RS_ERR_BAD_CONFIG);
+    f.map_tiles = rs_tilemap_max_tiles(rc->map_size_cells, rc->map_size_cells);
+    const double pool_tiles = ceil((double)rc->map_pool * f.map_tiles) + 1.0;
+    RS_VERIFY(pool_tiles < (double)UINT32_MAX && pool_tiles * RS_TILE_CELLS < (double)SIZE_MAX,
+              RS_ERR_BAD_CONFIG);
+    rs_status_t pst = rs_tile_pool_init(&f.pool, (uint32_t)pool_tiles, a);
+    RS_VERIFY(pst == RS_OK, pst);
     for (uint32_t i = 0; i < f.n; ++i) {
-        rs_lomap_t m;
-        rs_status_t st = rs_lomap_init(&m, 1u, rc->map_size_cells, rc->map_size_cells,
-                                       rc->resolution_m, a);
+        rs_tilemap_t m;
+        rs_status_t st = rs_tilemap_init(&m, rc->map_size_cells, rc->map_size_cells, rc->resolution_m, a);
         RS_VERIFY(st == RS_OK, st);
         rs_pose2_t *traj = RS_ARENA_NEW(a, rs_pose2_t, cfg->max_nodes);
         RS_VERIFY(traj != NULL, RS_ERR_NO_MEMORY);
@@ -233,14 +251,13 @@ static inline int32_t fast_floor(double v)
  * RETURNS the score sum exp(-d^2/sigma) (the climb's objective) or the likelihood sum -d^2/lsigma
  * (the proposal's): no caller needs both, and the score's exp per beam is the costly part. */
 typedef enum { FIT_SCORE, FIT_LIKELIHOOD } fit_t;
-static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
+static double evaluate(const rs_rbpf_t *f, const rs_tilemap_t *m, rs_pose2_t pose,
                        const rs_point2f_t *pts, uint32_t n, fit_t fit)
 {
     const double c = cos(pose.yaw_rad), s = sin(pose.yaw_rad);
     const double res = m->resolution_m, inv_res = 1.0 / res;
     const double inv_sigma = 1.0 / f->rc.sigma, inv_lsigma = 1.0 / f->rc.lsigma;
     const int32_t ks = (int32_t)f->rc.kernel_size;
-    const int8_t *cells = (const int8_t *)m->cells;
     const int32_t w = (int32_t)m->width, h = (int32_t)m->height;
     double sum = 0.0;
     for (uint32_t k = 0; k < n; ++k) {
@@ -252,9 +269,10 @@ static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
         for (int32_t yy = -ks; yy <= ks; ++yy) {
             int32_t cy = ihy + yy;
             if (cy < 0 || cy >= h) continue;
+            const rs_tilemap_row_t row = rs_tilemap_row(m, &f->pool, cy);
             for (int32_t xx = -ks; xx <= ks; ++xx) {
                 int32_t cx = ihx + xx;
-                if (cx < 0 || cx >= w || cells[(size_t)cy * (size_t)w + (size_t)cx] <= 0) continue;
+                if (cx < 0 || cx >= w || rs_tilemap_row_get(row, cx) <= 0) continue;
                 double dx = hx - (m->origin_x_m + (cx + 0.5) * res);
                 double dy = hy - (m->origin_y_m + (cy + 0.5) * res);
                 double d2 = dx * dx + dy * dy;
@@ -272,7 +290,7 @@ static double evaluate(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t pose,
 
 /* gmapping's ScanMatcher::optimize: greedy moves of +-lstep in x and y and +-astep in yaw (map
  * frame); when none improves, both steps halve, up to `iterations` times. */
-static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *pose,
+static double hill_climb(const rs_rbpf_t *f, const rs_tilemap_t *m, rs_pose2_t *pose,
                          const rs_point2f_t *pts, uint32_t n)
 {
     double ldelta = f->rc.lstep, adelta = f->rc.astep;
@@ -323,16 +341,15 @@ static double hill_climb(const rs_rbpf_t *f, const rs_lomap_t *m, rs_pose2_t *po
  * 155 and 35 one and two cells (L1) away (a Gaussian of one cell), beyond that FIELD_UNKNOWN on
  * unknown cells and 0 on free ones (endpoints in seen free space refute a pose); and f->coarse, each
  * cell the max of a 2 x 2 block of the field (cw x ch cells). */
-static void build_field(rs_rbpf_t *f, const rs_lomap_t *m, int32_t x0, int32_t y0, int32_t ww,
+static void build_field(rs_rbpf_t *f, const rs_tilemap_t *m, int32_t x0, int32_t y0, int32_t ww,
                         int32_t wh)
 {
     static const uint8_t weight[FIELD_LEVELS + 1] = {0, 35, 83, 155, 225, 255};
-    const int8_t *cells = (const int8_t *)m->cells;
     uint8_t *fd = f->field;
     for (int32_t y = 0; y < wh; ++y) {
-        const int8_t *src = cells + (size_t)(y0 + y) * m->width + (size_t)x0;
+        const rs_tilemap_row_t src = rs_tilemap_row(m, &f->pool, y0 + y);
         uint8_t *row = fd + (size_t)y * (size_t)ww;
-        for (int32_t x = 0; x < ww; ++x) row[x] = src[x] > 0 ? FIELD_LEVELS : 0;
+        for (int32_t x = 0; x < ww; ++x) row[x] = rs_tilemap_row_get(src, x0 + x) > 0 ? FIELD_LEVELS : 0;
         for (int32_t x = 1; x < ww; ++x) if (row[x - 1] > row[x] + 1) row[x] = (uint8_t)(row[x - 1] - 1);
         for (int32_t x = ww - 2; x >= 0; --x) if (row[x + 1] > row[x] + 1) row[x] = (uint8_t)(row[x + 1] - 1);
     }
@@ -345,10 +362,10 @@ static void build_field(rs_rbpf_t *f, const rs_lomap_t *m, int32_t x0, int32_t y
         for (int32_t x = 0; x < ww; ++x) if (next[x] > row[x] + 1) row[x] = (uint8_t)(next[x] - 1);
     }
     for (int32_t y = 0; y < wh; ++y) {
-        const int8_t *src = cells + (size_t)(y0 + y) * m->width + (size_t)x0;
+        const rs_tilemap_row_t src = rs_tilemap_row(m, &f->pool, y0 + y);
         uint8_t *row = fd + (size_t)y * (size_t)ww;
         for (int32_t x = 0; x < ww; ++x) {
-            row[x] = row[x] != 0 ? weight[row[x]] : src[x] < 0 ? 0 : FIELD_UNKNOWN;
+            row[x] = row[x] != 0 ? weight[row[x]] : rs_tilemap_row_get(src, x0 + x) < 0 ? 0 : FIELD_UNKNOWN;
         }
     }
     const int32_t cw = ww / 2, ch = wh / 2;
@@ -434,7 +451,7 @@ static void search(rs_rbpf_t *f, const search_level_t *lv, rs_pose2_t centre, in
  * and +-1 coarse step around each prior's coarse best on the fine field. FILLS match[0..k) and
  * raw[0..k) (mean field values, 0..1; 0 and the prediction on an empty map).
  * O(window cells + angles x beams x offsets). */
-static void pre_search(rs_rbpf_t *f, const rs_lomap_t *m, const search_prior_t *pr, uint32_t k,
+static void pre_search(rs_rbpf_t *f, const rs_tilemap_t *m, const search_prior_t *pr, uint32_t k,
                        const rs_point2f_t *pts, uint32_t n, rs_pose2_t *match, double *raw)
 {
     const rs_pose2_t pred = pr[0].pred;
@@ -455,7 +472,7 @@ static void pre_search(rs_rbpf_t *f, const rs_lomap_t *m, const search_prior_t *
         if (r > reach) reach = r;
     }
     const int32_t margin = (int32_t)ceil((reach + lin_m) * inv_res) + FIELD_LEVELS + 4;
-    const int32_t pcx = rs_lomap_cell_x(m, pred.x_m), pcy = rs_lomap_cell_y(m, pred.y_m);
+    const int32_t pcx = rs_tilemap_cell_x(m, pred.x_m), pcy = rs_tilemap_cell_y(m, pred.y_m);
     int32_t x0 = pcx - margin, x1 = pcx + margin, y0 = pcy - margin, y1 = pcy + margin;
     if (x0 < m->min_ix - FIELD_LEVELS) x0 = m->min_ix - FIELD_LEVELS;
     if (y0 < m->min_iy - FIELD_LEVELS) y0 = m->min_iy - FIELD_LEVELS;
@@ -568,7 +585,7 @@ static void copy_particle(rs_rbpf_t *f, uint32_t dst, uint32_t src)
     d->pose = s->pose;
     d->weight = s->weight;
     d->weight_sum = s->weight_sum;
-    rs_lomap_copy(&d->map, &s->map);
+    rs_tilemap_share(&d->map, &s->map, &f->pool);
     memcpy(d->traj, s->traj, sizeof(rs_pose2_t) * f->num_nodes);
 }
 
@@ -625,6 +642,56 @@ static void resample(rs_rbpf_t *f)
     f->resamples++;
 }
 
+/* Makes particle i a copy of the best one (as a resampling that drew the best twice would),
+ * for want of pool tiles. */
+static void collapse(rs_rbpf_t *f, uint32_t i)
+{
+    copy_particle(f, i, f->best);
+    f->collapses++;
+}
+
+/* Writes the scan at node idx into every particle's map, the best particle's first. A particle
+ * whose insert the pool cannot take becomes a copy of the best. Before the best's insert the
+ * weakest particles (lowest run-long log-likelihood) are so replaced until a full map's worth of
+ * tiles is free, so the best's insert always completes: a pool of two full maps leaves one free
+ * even when every particle shares the best's tiles. */
+static void insert_all(rs_rbpf_t *f, uint32_t idx, const rs_point2f_t *pts, uint32_t n)
+{
+    const uint32_t best = f->best;
+    memset(f->count, 0, sizeof(uint32_t) * f->n); /* 1: already a copy of the best */
+    f->count[best] = 1u;
+    while (f->pool.free_count < f->map_tiles) {
+        uint32_t weakest = f->n;
+        for (uint32_t i = 0; i < f->n; ++i) {
+            if (f->count[i] == 0u && (weakest == f->n || f->p[i].weight_sum < f->p[weakest].weight_sum)) {
+                weakest = i;
+            }
+        }
+        RS_ASSERT(weakest < f->n); /* unreachable: the pool holds at least two full maps */
+        if (weakest == f->n) break;
+        collapse(f, weakest);
+        f->count[weakest] = 1u;
+    }
+    for (uint32_t k = 0; k < f->n; ++k) {
+        const uint32_t i = k == 0u ? best : (k <= best ? k - 1u : k);
+        particle_t *p = &f->p[i];
+        to_world(p->pose, pts, n, f->world);
+        uint32_t complete;
+        uint32_t out = rs_tilemap_insert(&p->map, &f->pool, &f->update, p->pose.x_m, p->pose.y_m,
+                                         f->world, n, f->marks, &complete);
+        if (i == best) {
+            RS_ASSERT(complete);
+            f->points_outside += out;
+        }
+        p->traj[idx] = p->pose;
+        if (!complete) {
+            collapse(f, i);
+        }
+    }
+    const uint32_t used = rs_tile_pool_used(&f->pool);
+    if (used > f->peak_tiles) f->peak_tiles = used;
+}
+
 static uint32_t best_particle(const rs_rbpf_t *f)
 {
     uint32_t best = 0;
@@ -664,7 +731,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
         f->track = start;
         for (uint32_t i = 0; i < f->n; ++i) {
             f->p[i].pose = start;
-            rs_lomap_centre(&f->p[i].map, start.x_m, start.y_m);
+            rs_tilemap_centre(&f->p[i].map, start.x_m, start.y_m);
         }
     } else {
         /* Every scan: the pre-search on the best particle's map corrects the odometry step and
@@ -768,16 +835,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     }
     const uint32_t idx = f->num_nodes++;
     f->stamps[idx] = in->stamp_us;
-    for (uint32_t i = 0; i < f->n; ++i) {
-        particle_t *p = &f->p[i];
-        to_world(p->pose, in->points, n, f->world);
-        uint32_t out = rs_lomap_insert(&p->map, &f->update, p->pose.x_m, p->pose.y_m, f->world, n,
-                                       f->marks);
-        if (i == f->best) {
-            f->points_outside += out;
-        }
-        p->traj[idx] = p->pose;
-    }
+    insert_all(f, idx, in->points, n);
     f->last_score = (float)(best_score / n);
     res->inserted = 1;
     res->node_index = idx;
@@ -809,7 +867,8 @@ rs_status_t rs_rbpf_map_bounds(const rs_rbpf_t *f, float res_m, uint32_t margin_
     RS_VERIFY(f != NULL && raster != NULL, RS_ERR_INVALID_ARG);
     const particle_t *b = &f->p[f->best];
     double box[4] = {INFINITY, INFINITY, -INFINITY, -INFINITY};
-    rs_lomap_extend_bounds(&b->map, box);
+    const rs_grid_view_t v = rs_tilemap_view(&b->map, &f->pool);
+    rs_grid_extend_bounds(&v, box);
     for (uint32_t i = 0; i < f->num_nodes; ++i) {
         rs_box_add(box, b->traj[i].x_m, b->traj[i].y_m);
     }
@@ -819,7 +878,8 @@ rs_status_t rs_rbpf_map_bounds(const rs_rbpf_t *f, float res_m, uint32_t margin_
 rs_status_t rs_rbpf_render_map(const rs_rbpf_t *f, rs_map_raster_t *raster)
 {
     RS_VERIFY(f != NULL, RS_ERR_INVALID_ARG);
-    return rs_lomap_render(&f->p[f->best].map, raster);
+    const rs_grid_view_t v = rs_tilemap_view(&f->p[f->best].map, &f->pool);
+    return rs_grid_render(&v, raster);
 }
 
 void rs_rbpf_fill_stats(const rs_rbpf_t *f, rs_slam_stats_t *stats)
@@ -829,6 +889,7 @@ void rs_rbpf_fill_stats(const rs_rbpf_t *f, rs_slam_stats_t *stats)
     }
     stats->nodes = f->num_nodes;
     stats->points_outside_submap = f->points_outside;
+    rs_rbpf_pool_counts(f, &stats->map_tiles, &stats->map_tiles_peak, &stats->particles_collapsed);
 }
 
 double rs_rbpf_neff(const rs_rbpf_t *f) { return f->neff; }
@@ -843,6 +904,14 @@ void rs_rbpf_search_counts(const rs_rbpf_t *f, uint32_t *searches, uint32_t *mat
     if (searches != NULL) *searches = f->searches;
     if (matched != NULL) *matched = f->corrections;
     if (splits != NULL) *splits = f->splits;
+}
+
+void rs_rbpf_pool_counts(const rs_rbpf_t *f, uint32_t *capacity, uint32_t *peak_used,
+                         uint32_t *collapses)
+{
+    if (capacity != NULL) *capacity = f->pool.capacity - 1u;
+    if (peak_used != NULL) *peak_used = f->peak_tiles;
+    if (collapses != NULL) *collapses = f->collapses;
 }
 
 rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *pose)

@@ -42,6 +42,7 @@ static rs_config_t test_config(uint32_t particles, uint32_t seed)
     cfg.seed = seed;
     cfg.rbpf.particles = particles;
     cfg.rbpf.map_size_cells = 400; /* 20 m at 5 cm: the 14 x 10 m room around the start */
+    cfg.rbpf.map_pool = (float)(particles > 2u ? particles : 2u); /* never short: as dense grids */
     cfg.rbpf.linear_update_m = 0.5f;
     cfg.max_beams = FE_BEAMS;
     cfg.max_nodes = 512;
@@ -150,6 +151,7 @@ static void test_rbpf_proposal_spreads_along_a_corridor_only(void **state)
     rs_config_t cfg = test_config(N, 9);
     cfg.rbpf.map_size_cells = 256;
     cfg.rbpf.linear_update_m = 0.5f;
+    cfg.rbpf.map_pool = N; /* after the draw every particle writes its own corridor */
     cfg.max_nodes = 16;
     rbpf_run_t r;
     run_open(&r, &cfg);
@@ -272,11 +274,22 @@ static void test_rbpf_memory_grows_per_particle_and_refuses_short_arena(void **s
     size_t ten = rs_rbpf_mem_required(&cfg);
     cfg.rbpf.particles = 20;
     size_t twenty = rs_rbpf_mem_required(&cfg);
-    /* Per particle: an int8 map of 400 x 400 and 512 node poses, plus its share of the small
-     * per-particle arrays (weights, counts, the particle record), each 16-byte aligned. */
-    size_t per_particle = 400u * 400u + 512u * sizeof(rs_pose2_t);
+    /* Per particle: the tile table of a 400 x 400 map (13 x 13 tiles of 32 x 32 cells) and 512
+     * node poses, plus its share of the small per-particle arrays (weights, counts, the particle
+     * record), each 16-byte aligned. The maps' cells are in the shared pool. */
+    size_t per_particle = 13u * 13u * sizeof(uint32_t) + 512u * sizeof(rs_pose2_t);
     assert_true(twenty - ten >= 10u * per_particle);
     assert_true(twenty - ten <= 10u * (per_particle + 32u + 128u) + 48u);
+    /* The pool grows with rbpf.map_pool alone: one more full map is 169 tiles of 1 KiB plus a
+     * reference count and a free-list entry each. */
+    const float pool = cfg.rbpf.map_pool;
+    cfg.rbpf.map_pool = pool + 1.0f;
+    size_t more_pool = rs_rbpf_mem_required(&cfg);
+    assert_true(more_pool - twenty + 16u >= 169u * (1024u + 8u)); /* the arrays' alignment */
+    assert_true(more_pool - twenty <= 169u * (1024u + 8u) + 3u * 16u);
+    cfg.rbpf.map_pool = 1.5f; /* below two full maps the best particle's insert is not assured */
+    assert_int_equal(rs_rbpf_mem_required(&cfg), 0);
+    cfg.rbpf.map_pool = pool;
 
     void *buf = aligned_alloc(RS_ARENA_ALIGN, (twenty + RS_ARENA_ALIGN) / RS_ARENA_ALIGN * RS_ARENA_ALIGN);
     rs_arena_t a;
@@ -291,6 +304,55 @@ static void test_rbpf_memory_grows_per_particle_and_refuses_short_arena(void **s
     cfg.rbpf.particles = 0;
     assert_int_equal(rs_rbpf_mem_required(&cfg), 0);
     free(buf);
+}
+
+/* Copy-on-write map tiles: with as many tiles as dense grids would take the particles use
+ * less than half and never run short; at the smallest pool
+ * (two full maps) the weakest are replaced by copies of the best, deterministically, and the
+ * filter still tracks the loop. */
+static void test_rbpf_shares_map_tiles_and_degrades_on_a_small_pool(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    rs_config_t cfg = test_config(15, 1); /* a pool of 15 full maps: what dense grids would take */
+    rbpf_run_t r;
+    run_open(&r, &cfg);
+    feed(&r, 0, LOOP_FRAMES, 1);
+    uint32_t capacity, peak, collapsed;
+    rs_rbpf_pool_counts(r.f, &capacity, &peak, &collapsed);
+    assert_int_equal(capacity, (uint32_t)(15u * 169u));
+    assert_int_equal(collapsed, 0);
+    /* 15 particles in less than half the 15 full maps dense grids would take (measured: 5.6;
+     * 360-degree scans of a small room, so every update writes most of each particle's map). */
+    assert_true(peak > 169u && peak < 7u * 169u);
+    run_close(&r);
+
+    static rs_pose2_t a[LOOP_FRAMES], b[LOOP_FRAMES];
+    rs_pose2_t *outs[2] = {a, b};
+    uint32_t nodes[2];
+    cfg.rbpf.map_pool = 2.0f;
+    for (int pass = 0; pass < 2; ++pass) {
+        run_open(&r, &cfg);
+        nodes[pass] = feed(&r, 0, LOOP_FRAMES, 1);
+        rs_rbpf_pool_counts(r.f, &capacity, &peak, &collapsed);
+        assert_int_equal(capacity, 2u * 169u);
+        assert_true(collapsed > 0u);
+        assert_true(peak <= capacity);
+        collect_nodes(&r, outs[pass], nodes[pass]);
+        if (pass == 0) {
+            double max_pos, mean_pos;
+            node_errors(&r, &max_pos, &mean_pos);
+            assert_true(max_pos < 0.3);
+        }
+        rs_slam_stats_t st;
+        memset(&st, 0, sizeof st);
+        rs_rbpf_fill_stats(r.f, &st);
+        assert_int_equal(st.particles_collapsed, collapsed);
+        assert_int_equal(st.map_tiles, capacity);
+        run_close(&r);
+    }
+    assert_int_equal(nodes[0], nodes[1]);
+    assert_memory_equal(a, b, sizeof(rs_pose2_t) * nodes[0]);
 }
 
 static void test_rbpf_refuses_time_going_backwards_and_keeps_state(void **state)
@@ -426,6 +488,7 @@ int main(void)
         cmocka_unit_test(test_rbpf_seed_decides_poses),
         cmocka_unit_test(test_rbpf_does_not_allocate_after_init),
         cmocka_unit_test(test_rbpf_memory_grows_per_particle_and_refuses_short_arena),
+        cmocka_unit_test(test_rbpf_shares_map_tiles_and_degrades_on_a_small_pool),
         cmocka_unit_test(test_rbpf_refuses_time_going_backwards_and_keeps_state),
         cmocka_unit_test(test_rbpf_refuses_updates_when_node_pool_full),
         cmocka_unit_test(test_rbpf_pre_search_absorbs_large_odometry_errors),

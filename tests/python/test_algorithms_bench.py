@@ -44,6 +44,13 @@ def test_table_marks_errors_and_missing_values() -> None:
     assert lines[2].split()[:5] == ["rbpf", "intel", "1.50", "-", "2.0"]
     assert "0.125" in lines[2]
     assert lines[3].endswith("ERROR boom")
+    assert len(lines) == 4  # no pool note when no particle collapsed
+
+
+def test_table_notes_rbpf_runs_whose_map_pool_ran_short() -> None:
+    text = table([Row("rbpf", "intel", {}, particles_collapsed=0),
+                  Row("rbpf", "aces", {}, particles_collapsed=7)])
+    assert text.splitlines()[-1] == "RBPF map pool short (particles replaced by the best): aces 7"
 
 
 @pytest.mark.parametrize("name, algorithm, dim", [("hector", 1, 8), ("rbpf", 2, 13)])

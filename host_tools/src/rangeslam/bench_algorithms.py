@@ -142,6 +142,7 @@ class Row:
     odom_ate_rmse_m: float | None = None
     chamfer_mean_m: float | None = None
     wall_thickness_m: float | None = None
+    particles_collapsed: int | None = None  # RBPF: particles copied from the best for want of map tiles
     error: str | None = None
 
 
@@ -230,6 +231,8 @@ def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: di
         fig = res.figures
         row.wall_time_s, row.scans_per_s = fig.get("wall_time_s"), fig.get("scans_per_s")
         row.arena_bytes, row.nodes = fig.get("arena_bytes"), fig.get("nodes")
+        if algorithm == "rbpf":
+            row.particles_collapsed = fig.get("particles_collapsed")
         with tempfile.TemporaryDirectory() as tmp:
             j = Path(tmp) / "traj.json"
             cli("eval-traj", "--traj", str(traj), "--ref", str(log), "--json", str(j))
@@ -263,6 +266,10 @@ def table(rows: list[Row], with_params: bool = False) -> str:
                      f"{fmt(r.ate_rmse_m, '7.3f')} {fmt(r.ate_max_m, '7.3f')} {fmt(r.odom_ate_rmse_m, '7.3f')} "
                      f"{fmt(r.chamfer_mean_m, '9.4f')} {fmt(r.wall_thickness_m, '7.3f')}"
                      + (f"  ERROR {r.error}" if r.error else ""))
+    collapsed = [r for r in rows if r.particles_collapsed]
+    if collapsed:
+        lines.append("RBPF map pool short (particles replaced by the best): "
+                     + ", ".join(f"{r.dataset} {r.particles_collapsed}" for r in collapsed))
     return "\n".join(lines)
 
 

@@ -121,6 +121,7 @@ typedef struct rs_rbpf_config {
     float resolution_m;
     uint32_t map_size_cells;
     float minimum_score;   /* a particle keeps its odometry sample when the match scores lower */
+    float map_pool;        /* shared map tiles, in full maps (>= 2) */
 } rs_rbpf_config_t;
 
 typedef struct rs_config {

@@ -45,6 +45,9 @@ typedef struct rs_slam_stats {
     uint32_t loop_closures_skipped; /* searches not run because the constraint pool was full */
     uint32_t optimizations;
     uint32_t capacity_errors;       /* scans refused with RS_ERR_CAPACITY */
+    uint32_t map_tiles;             /* RBPF: tiles of the shared map pool (0 for the others) */
+    uint32_t map_tiles_peak;        /* RBPF: most of them in use after any update */
+    uint32_t particles_collapsed;   /* RBPF: particles made copies of the best for want of tiles */
     uint64_t arena_used_bytes;
 } rs_slam_stats_t;
 

@@ -19,6 +19,12 @@ uint32_t rs_rbpf_best(const rs_rbpf_t *f);
 void rs_rbpf_search_counts(const rs_rbpf_t *f, uint32_t *searches, uint32_t *matched,
                            uint32_t *splits);
 
+/* The shared map-tile pool: tiles it holds, the most in use after any update so far, and how
+ * many particles were replaced by a copy of the best one because it ran short. Any pointer may
+ * be NULL. */
+void rs_rbpf_pool_counts(const rs_rbpf_t *f, uint32_t *capacity, uint32_t *peak_used,
+                         uint32_t *collapses);
+
 /* Current pose of particle i; RS_ERR_INVALID_ARG for i out of range. */
 rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *pose);
 

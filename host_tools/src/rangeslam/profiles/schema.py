@@ -182,6 +182,8 @@ KEYS: tuple[Key, ...] = (
         "map side (cells)"),
     Key(117, "rbpf.minimumScore", "f32", 0, 100000, 0,
         "matched pose kept only above this score (sum over beams)"),
+    Key(118, "rbpf.map_pool", "f32", 2, 1000, 8,
+        "map tiles shared by all particles, in full maps"),
 )
 
 SENSORS: dict[str, int] = {
