@@ -8,7 +8,17 @@ rs_status_t rs_lomap_init(rs_lomap_t *m, uint32_t cell_bytes, uint32_t width, ui
     RS_ASSERT(cell_bytes == 1u || cell_bytes == 2u);
     m->cells = rs_arena_alloc(arena, (size_t)cell_bytes * width * height);
     RS_VERIFY(m->cells != NULL, RS_ERR_NO_MEMORY);
+    void *cells = m->cells;
+    rs_lomap_frame_init(m, width, height, resolution_m);
+    m->cells = cells;
     m->cell_bytes = cell_bytes;
+    return RS_OK;
+}
+
+void rs_lomap_frame_init(rs_lomap_t *m, uint32_t width, uint32_t height, float resolution_m)
+{
+    m->cells = NULL;
+    m->cell_bytes = 1u;
     m->width = width;
     m->height = height;
     m->resolution_m = resolution_m;
@@ -16,7 +26,6 @@ rs_status_t rs_lomap_init(rs_lomap_t *m, uint32_t cell_bytes, uint32_t width, ui
     m->origin_y_m = -0.5 * height * resolution_m;
     m->min_ix = m->min_iy = INT32_MAX;
     m->max_ix = m->max_iy = INT32_MIN;
-    return RS_OK;
 }
 
 void rs_lomap_reset(rs_lomap_t *m, double cx_m, double cy_m)
@@ -43,17 +52,13 @@ static void lomap_touch(void *ctx, int32_t ix, int32_t iy, int32_t delta, const 
     } else {
         ((int16_t *)m->cells)[i] = (int16_t)v;
     }
-    if (ix < m->min_ix) m->min_ix = ix;
-    if (iy < m->min_iy) m->min_iy = iy;
-    if (ix > m->max_ix) m->max_ix = ix;
-    if (iy > m->max_iy) m->max_iy = iy;
+    rs_lomap_note_touched(m, ix, iy);
 }
 
 uint32_t rs_lomap_insert(rs_lomap_t *m, const rs_lomap_update_t *u, double sx_m, double sy_m,
                          const rs_point2f_t *pts, uint32_t n, uint8_t *marks)
 {
-    const rs_grid_geometry_t g = {m->width, m->height, m->resolution_m, m->origin_x_m, m->origin_y_m};
-    return rs_grid_insert_scan(&g, u, sx_m, sy_m, pts, n, marks, lomap_touch, m);
+    return rs_grid_insert_scan(m, u, sx_m, sy_m, pts, n, marks, lomap_touch, m);
 }
 
 void rs_lomap_copy(rs_lomap_t *dst, const rs_lomap_t *src)

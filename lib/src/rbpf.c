@@ -255,16 +255,16 @@ static double evaluate(const rs_rbpf_t *f, const rs_tilemap_t *m, rs_pose2_t pos
                        const rs_point2f_t *pts, uint32_t n, fit_t fit)
 {
     const double c = cos(pose.yaw_rad), s = sin(pose.yaw_rad);
-    const double res = m->resolution_m, inv_res = 1.0 / res;
+    const double res = m->frame.resolution_m, inv_res = 1.0 / res;
     const double inv_sigma = 1.0 / f->rc.sigma, inv_lsigma = 1.0 / f->rc.lsigma;
     const int32_t ks = (int32_t)f->rc.kernel_size;
-    const int32_t w = (int32_t)m->width, h = (int32_t)m->height;
+    const int32_t w = (int32_t)m->frame.width, h = (int32_t)m->frame.height;
     double sum = 0.0;
     for (uint32_t k = 0; k < n; ++k) {
         double hx = c * pts[k].x_m - s * pts[k].y_m + pose.x_m;
         double hy = s * pts[k].x_m + c * pts[k].y_m + pose.y_m;
-        int32_t ihx = fast_floor((hx - m->origin_x_m) * inv_res);
-        int32_t ihy = fast_floor((hy - m->origin_y_m) * inv_res);
+        int32_t ihx = fast_floor((hx - m->frame.origin_x_m) * inv_res);
+        int32_t ihy = fast_floor((hy - m->frame.origin_y_m) * inv_res);
         double best = INFINITY;
         for (int32_t yy = -ks; yy <= ks; ++yy) {
             int32_t cy = ihy + yy;
@@ -273,8 +273,8 @@ static double evaluate(const rs_rbpf_t *f, const rs_tilemap_t *m, rs_pose2_t pos
             for (int32_t xx = -ks; xx <= ks; ++xx) {
                 int32_t cx = ihx + xx;
                 if (cx < 0 || cx >= w || rs_tilemap_row_get(row, cx) <= 0) continue;
-                double dx = hx - (m->origin_x_m + (cx + 0.5) * res);
-                double dy = hy - (m->origin_y_m + (cy + 0.5) * res);
+                double dx = hx - (m->frame.origin_x_m + (cx + 0.5) * res);
+                double dy = hy - (m->frame.origin_y_m + (cy + 0.5) * res);
                 double d2 = dx * dx + dy * dy;
                 if (d2 < best) best = d2;
             }
@@ -462,32 +462,32 @@ static void pre_search(rs_rbpf_t *f, const rs_tilemap_t *m, const search_prior_t
         lin_m = fmax(lin_m, fmin(SEARCH_LINEAR_M, 3.0 * pr[j].sigma_t_m));
         ang_rad = fmax(ang_rad, fmin(SEARCH_ANGULAR_RAD, 3.0 * pr[j].sigma_r_rad));
     }
-    if (m->min_ix > m->max_ix) {
+    if (m->frame.min_ix > m->frame.max_ix) {
         return;
     }
-    const double res = m->resolution_m, inv_res = 1.0 / res;
+    const double res = m->frame.resolution_m, inv_res = 1.0 / res;
     double reach = 0.0;
     for (uint32_t i = 0; i < n; ++i) {
         double r = hypot(pts[i].x_m, pts[i].y_m);
         if (r > reach) reach = r;
     }
     const int32_t margin = (int32_t)ceil((reach + lin_m) * inv_res) + FIELD_LEVELS + 4;
-    const int32_t pcx = rs_tilemap_cell_x(m, pred.x_m), pcy = rs_tilemap_cell_y(m, pred.y_m);
+    const int32_t pcx = rs_lomap_cell_x(&m->frame, pred.x_m), pcy = rs_lomap_cell_y(&m->frame, pred.y_m);
     int32_t x0 = pcx - margin, x1 = pcx + margin, y0 = pcy - margin, y1 = pcy + margin;
-    if (x0 < m->min_ix - FIELD_LEVELS) x0 = m->min_ix - FIELD_LEVELS;
-    if (y0 < m->min_iy - FIELD_LEVELS) y0 = m->min_iy - FIELD_LEVELS;
-    if (x1 > m->max_ix + FIELD_LEVELS) x1 = m->max_ix + FIELD_LEVELS;
-    if (y1 > m->max_iy + FIELD_LEVELS) y1 = m->max_iy + FIELD_LEVELS;
+    if (x0 < m->frame.min_ix - FIELD_LEVELS) x0 = m->frame.min_ix - FIELD_LEVELS;
+    if (y0 < m->frame.min_iy - FIELD_LEVELS) y0 = m->frame.min_iy - FIELD_LEVELS;
+    if (x1 > m->frame.max_ix + FIELD_LEVELS) x1 = m->frame.max_ix + FIELD_LEVELS;
+    if (y1 > m->frame.max_iy + FIELD_LEVELS) y1 = m->frame.max_iy + FIELD_LEVELS;
     if (x0 < 0) x0 = 0;
     if (y0 < 0) y0 = 0;
-    if (x1 >= (int32_t)m->width) x1 = (int32_t)m->width - 1;
-    if (y1 >= (int32_t)m->height) y1 = (int32_t)m->height - 1;
+    if (x1 >= (int32_t)m->frame.width) x1 = (int32_t)m->frame.width - 1;
+    if (y1 >= (int32_t)m->frame.height) y1 = (int32_t)m->frame.height - 1;
     if (x1 - x0 < 8 || y1 - y0 < 8) {
         return;
     }
     const int32_t ww = x1 - x0 + 1, wh = y1 - y0 + 1;
     build_field(f, m, x0, y0, ww, wh);
-    const double ox = m->origin_x_m + x0 * res, oy = m->origin_y_m + y0 * res;
+    const double ox = m->frame.origin_x_m + x0 * res, oy = m->frame.origin_y_m + y0 * res;
     const search_level_t coarse = {f->coarse, ww / 2, wh / 2, ox, oy, 2.0 * res};
     const search_level_t fine = {f->field, ww, wh, ox, oy, res};
     const double astep = 2.0 * SEARCH_ANGLE_STEP_RAD;
@@ -731,7 +731,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
         f->track = start;
         for (uint32_t i = 0; i < f->n; ++i) {
             f->p[i].pose = start;
-            rs_tilemap_centre(&f->p[i].map, start.x_m, start.y_m);
+            rs_lomap_centre(&f->p[i].map.frame, start.x_m, start.y_m);
         }
     } else {
         /* Every scan: the pre-search on the best particle's map corrects the odometry step and

@@ -26,13 +26,7 @@ rs_status_t rs_tilemap_init(rs_tilemap_t *m, uint32_t width, uint32_t height, fl
     m->tiles_y = (height + RS_TILE_SIDE - 1u) >> RS_TILE_SHIFT;
     m->tiles = RS_ARENA_NEW(arena, uint32_t, (size_t)m->tiles_x * m->tiles_y);
     RS_VERIFY(m->tiles != NULL, RS_ERR_NO_MEMORY);
-    m->width = width;
-    m->height = height;
-    m->resolution_m = resolution_m;
-    m->origin_x_m = -0.5 * width * resolution_m;
-    m->origin_y_m = -0.5 * height * resolution_m;
-    m->min_ix = m->min_iy = INT32_MAX;
-    m->max_ix = m->max_iy = INT32_MIN;
+    rs_lomap_frame_init(&m->frame, width, height, resolution_m);
     return RS_OK;
 }
 
@@ -76,10 +70,7 @@ static void tile_touch(void *ctx, int32_t ix, int32_t iy, int32_t delta, const r
         m->tiles[slot] = t = own;
     }
     pool->cells[(size_t)t * RS_TILE_CELLS + at] = (int8_t)nv;
-    if (ix < m->min_ix) m->min_ix = ix;
-    if (iy < m->min_iy) m->min_iy = iy;
-    if (ix > m->max_ix) m->max_ix = ix;
-    if (iy > m->max_iy) m->max_iy = iy;
+    rs_lomap_note_touched(&m->frame, ix, iy);
 }
 
 uint32_t rs_tilemap_insert(rs_tilemap_t *m, rs_tile_pool_t *pool, const rs_lomap_update_t *u,
@@ -87,8 +78,7 @@ uint32_t rs_tilemap_insert(rs_tilemap_t *m, rs_tile_pool_t *pool, const rs_lomap
                            uint8_t *marks, uint32_t *complete)
 {
     insert_ctx_t c = {m, pool, 1u};
-    const rs_grid_geometry_t g = {m->width, m->height, m->resolution_m, m->origin_x_m, m->origin_y_m};
-    uint32_t outside = rs_grid_insert_scan(&g, u, sx_m, sy_m, world_points, n, marks, tile_touch, &c);
+    uint32_t outside = rs_grid_insert_scan(&m->frame, u, sx_m, sy_m, world_points, n, marks, tile_touch, &c);
     *complete = c.complete;
     return outside;
 }
@@ -106,12 +96,7 @@ void rs_tilemap_share(rs_tilemap_t *dst, const rs_tilemap_t *src, rs_tile_pool_t
         drop_tile(pool, dst->tiles[k]);
         dst->tiles[k] = t;
     }
-    dst->origin_x_m = src->origin_x_m;
-    dst->origin_y_m = src->origin_y_m;
-    dst->min_ix = src->min_ix;
-    dst->min_iy = src->min_iy;
-    dst->max_ix = src->max_ix;
-    dst->max_iy = src->max_iy;
+    dst->frame = src->frame;
 }
 
 void rs_tilemap_release(rs_tilemap_t *m, rs_tile_pool_t *pool)
@@ -121,8 +106,8 @@ void rs_tilemap_release(rs_tilemap_t *m, rs_tile_pool_t *pool)
         drop_tile(pool, m->tiles[k]);
         m->tiles[k] = 0u;
     }
-    m->min_ix = m->min_iy = INT32_MAX;
-    m->max_ix = m->max_iy = INT32_MIN;
+    m->frame.min_ix = m->frame.min_iy = INT32_MAX;
+    m->frame.max_ix = m->frame.max_iy = INT32_MIN;
 }
 
 static int32_t tilemap_view_get(const rs_grid_view_t *v, int32_t ix, int32_t iy)
@@ -132,7 +117,8 @@ static int32_t tilemap_view_get(const rs_grid_view_t *v, int32_t ix, int32_t iy)
 
 rs_grid_view_t rs_tilemap_view(const rs_tilemap_t *m, const rs_tile_pool_t *pool)
 {
-    rs_grid_view_t v = {m, pool, tilemap_view_get, m->resolution_m, m->origin_x_m, m->origin_y_m,
-                        m->min_ix, m->min_iy, m->max_ix, m->max_iy};
+    const rs_lomap_t *g = &m->frame;
+    rs_grid_view_t v = {m, pool, tilemap_view_get, g->resolution_m, g->origin_x_m, g->origin_y_m,
+                        g->min_ix, g->min_iy, g->max_ix, g->max_iy};
     return v;
 }

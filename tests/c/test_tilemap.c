@@ -70,15 +70,38 @@ static void assert_same_cells(const rs_tilemap_t *t, const rs_tile_pool_t *pool,
             }
         }
     }
-    assert_int_equal(t->min_ix, d->min_ix);
-    assert_int_equal(t->min_iy, d->min_iy);
-    assert_int_equal(t->max_ix, d->max_ix);
-    assert_int_equal(t->max_iy, d->max_iy);
+    assert_int_equal(t->frame.min_ix, d->min_ix);
+    assert_int_equal(t->frame.min_iy, d->min_iy);
+    assert_int_equal(t->frame.max_ix, d->max_ix);
+    assert_int_equal(t->frame.max_iy, d->max_iy);
 }
 
 static void assert_marks_clear(const fixture_t *fx)
 {
     for (size_t i = 0; i < rs_lomap_marks_bytes(W, H); ++i) assert_int_equal(fx->marks[i], 0);
+}
+
+/* A tiled map and a dense one of the same geometry, both empty, in fx's arena; `scans` random
+ * scans go into both, and after each the tiled insert must be complete, leave the marks clear
+ * and match the dense map cell for cell. */
+static void open_filled_pair(fixture_t *fx, rs_tilemap_t *t, rs_lomap_t *d, uint32_t scans)
+{
+    assert_int_equal(rs_tilemap_init(t, W, H, RES, &fx->arena), RS_OK);
+    assert_int_equal(rs_lomap_init(d, 1u, W, H, RES, &fx->arena), RS_OK);
+    rs_lomap_centre(&t->frame, 0.3, -0.2);
+    rs_lomap_centre(d, 0.3, -0.2);
+    for (uint32_t s = 0; s < scans; ++s) {
+        double sx, sy;
+        rs_point2f_t pts[BEAMS];
+        random_scan(&sx, &sy, pts);
+        uint32_t complete = 0;
+        uint32_t out_t = rs_tilemap_insert(t, &fx->pool, &k_update, sx, sy, pts, BEAMS, fx->marks, &complete);
+        assert_marks_clear(fx);
+        uint32_t out_d = rs_lomap_insert(d, &k_update, sx, sy, pts, BEAMS, fx->marks);
+        assert_int_equal(complete, 1);
+        assert_int_equal(out_t, out_d);
+        assert_same_cells(t, &fx->pool, d);
+    }
 }
 
 static void test_tilemap_insert_matches_dense_map(void **state)
@@ -88,22 +111,7 @@ static void test_tilemap_insert_matches_dense_map(void **state)
     fixture_open(&fx, 1u + rs_tilemap_max_tiles(W, H));
     rs_tilemap_t t;
     rs_lomap_t d;
-    assert_int_equal(rs_tilemap_init(&t, W, H, RES, &fx.arena), RS_OK);
-    assert_int_equal(rs_lomap_init(&d, 1u, W, H, RES, &fx.arena), RS_OK);
-    rs_tilemap_centre(&t, 0.3, -0.2);
-    rs_lomap_centre(&d, 0.3, -0.2);
-    for (uint32_t s = 0; s < 60u; ++s) {
-        double sx, sy;
-        rs_point2f_t pts[BEAMS];
-        random_scan(&sx, &sy, pts);
-        uint32_t complete = 0;
-        uint32_t out_t = rs_tilemap_insert(&t, &fx.pool, &k_update, sx, sy, pts, BEAMS, fx.marks, &complete);
-        assert_marks_clear(&fx);
-        uint32_t out_d = rs_lomap_insert(&d, &k_update, sx, sy, pts, BEAMS, fx.marks);
-        assert_int_equal(complete, 1);
-        assert_int_equal(out_t, out_d);
-        assert_same_cells(&t, &fx.pool, &d);
-    }
+    open_filled_pair(&fx, &t, &d, 60u);
     /* A lone map owns every tile it wrote: each held once. */
     assert_true(rs_tile_pool_used(&fx.pool) > 0u);
     assert_true(rs_tile_pool_used(&fx.pool) <= rs_tilemap_max_tiles(W, H));
@@ -117,19 +125,9 @@ static void test_tilemap_share_copies_on_write(void **state)
     fixture_open(&fx, 1u + 3u * rs_tilemap_max_tiles(W, H));
     rs_tilemap_t a, b;
     rs_lomap_t a_dense, b_dense;
-    assert_int_equal(rs_tilemap_init(&a, W, H, RES, &fx.arena), RS_OK);
-    assert_int_equal(rs_tilemap_init(&b, W, H, RES, &fx.arena), RS_OK);
-    assert_int_equal(rs_lomap_init(&a_dense, 1u, W, H, RES, &fx.arena), RS_OK);
-    assert_int_equal(rs_lomap_init(&b_dense, 1u, W, H, RES, &fx.arena), RS_OK);
+    open_filled_pair(&fx, &a, &a_dense, 20u);
+    open_filled_pair(&fx, &b, &b_dense, 0u);
     uint32_t complete;
-    for (uint32_t s = 0; s < 20u; ++s) {
-        double sx, sy;
-        rs_point2f_t pts[BEAMS];
-        random_scan(&sx, &sy, pts);
-        rs_tilemap_insert(&a, &fx.pool, &k_update, sx, sy, pts, BEAMS, fx.marks, &complete);
-        assert_int_equal(complete, 1);
-        rs_lomap_insert(&a_dense, &k_update, sx, sy, pts, BEAMS, fx.marks);
-    }
     const uint32_t used_a = rs_tile_pool_used(&fx.pool);
     rs_tilemap_share(&b, &a, &fx.pool);
     rs_lomap_copy(&b_dense, &a_dense);
@@ -180,7 +178,7 @@ static void test_tilemap_release_returns_every_tile(void **state)
     for (uint32_t i = 0; i < MAPS; ++i) rs_tilemap_release(&m[i], &fx.pool);
     assert_int_equal(rs_tile_pool_used(&fx.pool), 0);
     for (uint32_t t = 1; t < fx.pool.capacity; ++t) assert_int_equal(fx.pool.refs[t], 0);
-    for (uint32_t i = 0; i < MAPS; ++i) assert_true(m[i].min_ix > m[i].max_ix);
+    for (uint32_t i = 0; i < MAPS; ++i) assert_true(m[i].frame.min_ix > m[i].frame.max_ix);
     fixture_close(&fx);
 }
 
@@ -196,7 +194,7 @@ static void test_tilemap_reports_a_dry_pool_and_spares_the_others(void **state)
     uint32_t complete = 0;
     rs_tilemap_insert(&a, &fx.pool, &k_update, 0.1, 0.1, near, 1, fx.marks, &complete);
     assert_int_equal(complete, 1);
-    const int32_t hit = rs_tilemap_get(&a, &fx.pool, rs_tilemap_cell_x(&a, near[0].x_m), rs_tilemap_cell_y(&a, near[0].y_m));
+    const int32_t hit = rs_tilemap_get(&a, &fx.pool, rs_lomap_cell_x(&a.frame, near[0].x_m), rs_lomap_cell_y(&a.frame, near[0].y_m));
     assert_int_equal(hit, 4);
     rs_tilemap_share(&b, &a, &fx.pool);
 
@@ -211,8 +209,8 @@ static void test_tilemap_reports_a_dry_pool_and_spares_the_others(void **state)
     assert_marks_clear(&fx);
     assert_int_equal(fx.pool.free_count, 0);
     /* a still holds exactly its one scan. */
-    assert_int_equal(rs_tilemap_get(&a, &fx.pool, rs_tilemap_cell_x(&a, near[0].x_m), rs_tilemap_cell_y(&a, near[0].y_m)), 4);
-    assert_int_equal(rs_tilemap_get(&a, &fx.pool, rs_tilemap_cell_x(&a, 4.0), rs_tilemap_cell_y(&a, 0.0)), 0);
+    assert_int_equal(rs_tilemap_get(&a, &fx.pool, rs_lomap_cell_x(&a.frame, near[0].x_m), rs_lomap_cell_y(&a.frame, near[0].y_m)), 4);
+    assert_int_equal(rs_tilemap_get(&a, &fx.pool, rs_lomap_cell_x(&a.frame, 4.0), rs_lomap_cell_y(&a.frame, 0.0)), 0);
     /* Replacing the partial map by a's copy returns its tiles. */
     rs_tilemap_share(&b, &a, &fx.pool);
     assert_int_equal(rs_tile_pool_used(&fx.pool), 1);
@@ -227,16 +225,7 @@ static void test_tilemap_renders_as_the_dense_map(void **state)
     fixture_open(&fx, 1u + rs_tilemap_max_tiles(W, H));
     rs_tilemap_t t;
     rs_lomap_t d;
-    assert_int_equal(rs_tilemap_init(&t, W, H, RES, &fx.arena), RS_OK);
-    assert_int_equal(rs_lomap_init(&d, 1u, W, H, RES, &fx.arena), RS_OK);
-    uint32_t complete;
-    for (uint32_t s = 0; s < 15u; ++s) {
-        double sx, sy;
-        rs_point2f_t pts[BEAMS];
-        random_scan(&sx, &sy, pts);
-        rs_tilemap_insert(&t, &fx.pool, &k_update, sx, sy, pts, BEAMS, fx.marks, &complete);
-        rs_lomap_insert(&d, &k_update, sx, sy, pts, BEAMS, fx.marks);
-    }
+    open_filled_pair(&fx, &t, &d, 15u);
     const float resolutions[2] = {0.05f, 0.12f}; /* the map's own, and coarser */
     for (int r = 0; r < 2; ++r) {
         double box_t[4] = {INFINITY, INFINITY, -INFINITY, -INFINITY}, box_d[4] = {INFINITY, INFINITY, -INFINITY, -INFINITY};

@@ -34,6 +34,19 @@ typedef struct rs_lomap_update {
     int32_t lo, hi;      /* saturation bounds */
 } rs_lomap_update_t;
 
+/* Makes m an empty width x height grid centred on the origin without cells (m->cells NULL): the
+ * geometry and bounds record that other cell stores keep (tilemap.h). */
+void rs_lomap_frame_init(rs_lomap_t *m, uint32_t width, uint32_t height, float resolution_m);
+
+/* Widens m's bounds of touched cells to (ix, iy). */
+static inline void rs_lomap_note_touched(rs_lomap_t *m, int32_t ix, int32_t iy)
+{
+    if (ix < m->min_ix) m->min_ix = ix;
+    if (iy < m->min_iy) m->min_iy = iy;
+    if (ix > m->max_ix) m->max_ix = ix;
+    if (iy > m->max_iy) m->max_iy = iy;
+}
+
 /* Reserves a width x height map of cell_bytes cells (all unknown, centred on the origin) and
  * FILLS *m, which must not live in a measuring arena. RS_ERR_NO_MEMORY when short. */
 rs_status_t rs_lomap_init(rs_lomap_t *m, uint32_t cell_bytes, uint32_t width, uint32_t height,
@@ -61,22 +74,16 @@ static inline int32_t rs_clamp_i32(int32_t v, int32_t lo, int32_t hi)
     return v < lo ? lo : (v > hi ? hi : v);
 }
 
-/* A grid's cell geometry, as rs_lomap_cell_x / _y use it. */
-typedef struct rs_grid_geometry {
-    uint32_t width, height;
-    float resolution_m;
-    double origin_x_m, origin_y_m;
-} rs_grid_geometry_t;
-
 /* Applies one scan's change `delta` to cell (ix, iy), inside the grid. */
 typedef void (*rs_cell_touch_fn)(void *ctx, int32_t ix, int32_t iy, int32_t delta,
                                  const rs_lomap_update_t *u);
 
 /* The scan insertion shared by every log-odds store: a hit at each endpoint inside the grid,
  * then misses along each ray (Bresenham from the sensor's cell, endpoint excluded, clipped to
- * the grid); each cell is touched at most once (marks, all zero on entry and on return).
+ * the grid); each cell is touched at most once (marks, all zero on entry and on return). g gives
+ * the geometry only: the cells are the store's.
  * RETURNS the number of endpoints outside the grid. Inline so the store's touch inlines too. */
-static inline uint32_t rs_grid_insert_scan(const rs_grid_geometry_t *g, const rs_lomap_update_t *u,
+static inline uint32_t rs_grid_insert_scan(const rs_lomap_t *g, const rs_lomap_update_t *u,
                                            double sx_m, double sy_m, const rs_point2f_t *pts,
                                            uint32_t n, uint8_t *marks, rs_cell_touch_fn touch,
                                            void *ctx)

@@ -5,7 +5,8 @@
  * particles descend from a few recent ancestors, so their maps differ only where the last
  * updates wrote; a full grid per particle would store the same building again and again.
  * Tile 0 of the pool is all zero (unknown) and is never written: an empty map holds only it.
- * Cell geometry, insert semantics and bounds are rs_lomap's, cell for cell.
+ * Cell geometry, insert semantics and bounds are rs_lomap's, cell for cell: the frame is an
+ * rs_lomap_t without cells, and rs_lomap_centre / _cell_x / _cell_y apply to it.
  */
 #ifndef RS_INTERNAL_TILEMAP_H
 #define RS_INTERNAL_TILEMAP_H
@@ -26,12 +27,9 @@ typedef struct rs_tile_pool {
 } rs_tile_pool_t;
 
 typedef struct rs_tilemap {
+    rs_lomap_t frame;     /* geometry and bounds of touched cells, as a dense map's; no cells */
     uint32_t *tiles;      /* tiles_x x tiles_y pool indices, row-major, row 0 = lowest y */
     uint32_t tiles_x, tiles_y;
-    uint32_t width, height; /* cells */
-    float resolution_m;
-    double origin_x_m, origin_y_m;
-    int32_t min_ix, min_iy, max_ix, max_iy; /* bounds of touched cells; min > max when empty */
 } rs_tilemap_t;
 
 /* Reserves a pool of `capacity` tiles (>= 2) and FILLS *pool, which must not live in a measuring
@@ -49,23 +47,6 @@ static inline uint32_t rs_tilemap_max_tiles(uint32_t width, uint32_t height)
 rs_status_t rs_tilemap_init(rs_tilemap_t *m, uint32_t width, uint32_t height, float resolution_m,
                             rs_arena_t *arena);
 
-/* Centres an empty map on (cx, cy). O(1). */
-static inline void rs_tilemap_centre(rs_tilemap_t *m, double cx_m, double cy_m)
-{
-    RS_ASSERT(m->min_ix > m->max_ix);
-    m->origin_x_m = cx_m - 0.5 * m->width * m->resolution_m;
-    m->origin_y_m = cy_m - 0.5 * m->height * m->resolution_m;
-}
-
-static inline int32_t rs_tilemap_cell_x(const rs_tilemap_t *m, double x_m)
-{
-    return (int32_t)floor((x_m - m->origin_x_m) / m->resolution_m);
-}
-static inline int32_t rs_tilemap_cell_y(const rs_tilemap_t *m, double y_m)
-{
-    return (int32_t)floor((y_m - m->origin_y_m) / m->resolution_m);
-}
-
 /* The tile holding cell row iy of column block ix >> RS_TILE_SHIFT; ix, iy inside the map. */
 static inline const int8_t *rs_tilemap_tile(const rs_tilemap_t *m, const rs_tile_pool_t *pool,
                                             int32_t ix, int32_t iy)
@@ -78,7 +59,7 @@ static inline const int8_t *rs_tilemap_tile(const rs_tilemap_t *m, const rs_tile
 static inline int32_t rs_tilemap_get(const rs_tilemap_t *m, const rs_tile_pool_t *pool, int32_t ix,
                                      int32_t iy)
 {
-    if (ix < 0 || iy < 0 || ix >= (int32_t)m->width || iy >= (int32_t)m->height) {
+    if (ix < 0 || iy < 0 || ix >= (int32_t)m->frame.width || iy >= (int32_t)m->frame.height) {
         return 0;
     }
     return rs_tilemap_tile(m, pool, ix, iy)[((iy & (RS_TILE_SIDE - 1)) << RS_TILE_SHIFT) |
