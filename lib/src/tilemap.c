@@ -56,21 +56,23 @@ static void tile_touch(void *ctx, int32_t ix, int32_t iy, int32_t delta, const r
         return;
     }
     const int32_t nv = rs_clamp_i32(v + delta, u->lo, u->hi);
-    if (nv != v && (t == 0u || pool->refs[t] > 1u)) {
-        /* First change to a tile others hold (or to the unknown tile): this map gets its own. */
-        if (pool->free_count == 0u) {
-            c->complete = 0u;
-            return;
+    if (nv != v) {
+        if (t == 0u || pool->refs[t] > 1u) {
+            /* First change to a tile others hold (or to the unknown tile): this map gets its own. */
+            if (pool->free_count == 0u) {
+                c->complete = 0u;
+                return;
+            }
+            const uint32_t own = pool->free_tiles[--pool->free_count];
+            memcpy(pool->cells + (size_t)own * RS_TILE_CELLS, pool->cells + (size_t)t * RS_TILE_CELLS,
+                   RS_TILE_CELLS);
+            pool->refs[own] = 1u;
+            drop_tile(pool, t);
+            m->tiles[slot] = t = own;
         }
-        const uint32_t own = pool->free_tiles[--pool->free_count];
-        memcpy(pool->cells + (size_t)own * RS_TILE_CELLS, pool->cells + (size_t)t * RS_TILE_CELLS,
-               RS_TILE_CELLS);
-        pool->refs[own] = 1u;
-        drop_tile(pool, t);
-        m->tiles[slot] = t = own;
+        pool->cells[(size_t)t * RS_TILE_CELLS + at] = (int8_t)nv;
     }
-    pool->cells[(size_t)t * RS_TILE_CELLS + at] = (int8_t)nv;
-    rs_lomap_note_touched(&m->frame, ix, iy);
+    rs_lomap_note_touched(&m->frame, ix, iy); /* as rs_lomap: changed or not, the cell counts as touched */
 }
 
 uint32_t rs_tilemap_insert(rs_tilemap_t *m, rs_tile_pool_t *pool, const rs_lomap_update_t *u,

@@ -47,7 +47,7 @@ static inline uint32_t rs_tilemap_max_tiles(uint32_t width, uint32_t height)
 rs_status_t rs_tilemap_init(rs_tilemap_t *m, uint32_t width, uint32_t height, float resolution_m,
                             rs_arena_t *arena);
 
-/* The tile holding cell row iy of column block ix >> RS_TILE_SHIFT; ix, iy inside the map. */
+/* The cells of the tile holding cell (ix, iy), inside the map. */
 static inline const int8_t *rs_tilemap_tile(const rs_tilemap_t *m, const rs_tile_pool_t *pool,
                                             int32_t ix, int32_t iy)
 {
