@@ -6,11 +6,9 @@ rs_status_t rs_lomap_init(rs_lomap_t *m, uint32_t cell_bytes, uint32_t width, ui
                           float resolution_m, rs_arena_t *arena)
 {
     RS_ASSERT(cell_bytes == 1u || cell_bytes == 2u);
+    rs_lomap_frame_init(m, width, height, resolution_m);
     m->cells = rs_arena_alloc(arena, (size_t)cell_bytes * width * height);
     RS_VERIFY(m->cells != NULL, RS_ERR_NO_MEMORY);
-    void *cells = m->cells;
-    rs_lomap_frame_init(m, width, height, resolution_m);
-    m->cells = cells;
     m->cell_bytes = cell_bytes;
     return RS_OK;
 }
@@ -59,32 +57,6 @@ uint32_t rs_lomap_insert(rs_lomap_t *m, const rs_lomap_update_t *u, double sx_m,
                          const rs_point2f_t *pts, uint32_t n, uint8_t *marks)
 {
     return rs_grid_insert_scan(m, u, sx_m, sy_m, pts, n, marks, lomap_touch, m);
-}
-
-void rs_lomap_copy(rs_lomap_t *dst, const rs_lomap_t *src)
-{
-    RS_ASSERT(dst->width == src->width && dst->height == src->height &&
-              dst->cell_bytes == src->cell_bytes);
-    const size_t cb = dst->cell_bytes;
-    if (dst->min_ix <= dst->max_ix) {
-        for (int32_t y = dst->min_iy; y <= dst->max_iy; ++y) {
-            size_t off = ((size_t)y * dst->width + (size_t)dst->min_ix) * cb;
-            memset((uint8_t *)dst->cells + off, 0, (size_t)(dst->max_ix - dst->min_ix + 1) * cb);
-        }
-    }
-    if (src->min_ix <= src->max_ix) {
-        for (int32_t y = src->min_iy; y <= src->max_iy; ++y) {
-            size_t off = ((size_t)y * src->width + (size_t)src->min_ix) * cb;
-            memcpy((uint8_t *)dst->cells + off, (const uint8_t *)src->cells + off,
-                   (size_t)(src->max_ix - src->min_ix + 1) * cb);
-        }
-    }
-    dst->origin_x_m = src->origin_x_m;
-    dst->origin_y_m = src->origin_y_m;
-    dst->min_ix = src->min_ix;
-    dst->min_iy = src->min_iy;
-    dst->max_ix = src->max_ix;
-    dst->max_iy = src->max_iy;
 }
 
 static int32_t lomap_view_get(const rs_grid_view_t *v, int32_t ix, int32_t iy)

@@ -119,8 +119,9 @@ static int32_t tilemap_view_get(const rs_grid_view_t *v, int32_t ix, int32_t iy)
 
 rs_grid_view_t rs_tilemap_view(const rs_tilemap_t *m, const rs_tile_pool_t *pool)
 {
-    const rs_lomap_t *g = &m->frame;
-    rs_grid_view_t v = {m, pool, tilemap_view_get, g->resolution_m, g->origin_x_m, g->origin_y_m,
-                        g->min_ix, g->min_iy, g->max_ix, g->max_iy};
+    rs_grid_view_t v = rs_lomap_view(&m->frame); /* the frame's geometry, the tiles' cells */
+    v.grid = m;
+    v.store = pool;
+    v.get = tilemap_view_get;
     return v;
 }

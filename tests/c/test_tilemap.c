@@ -124,13 +124,12 @@ static void test_tilemap_share_copies_on_write(void **state)
     fixture_t fx;
     fixture_open(&fx, 1u + 3u * rs_tilemap_max_tiles(W, H));
     rs_tilemap_t a, b;
-    rs_lomap_t a_dense, b_dense;
-    open_filled_pair(&fx, &a, &a_dense, 20u);
-    open_filled_pair(&fx, &b, &b_dense, 0u);
+    rs_lomap_t dense;
+    open_filled_pair(&fx, &a, &dense, 20u);
+    assert_int_equal(rs_tilemap_init(&b, W, H, RES, &fx.arena), RS_OK);
     uint32_t complete;
     const uint32_t used_a = rs_tile_pool_used(&fx.pool);
     rs_tilemap_share(&b, &a, &fx.pool);
-    rs_lomap_copy(&b_dense, &a_dense);
     assert_int_equal(rs_tile_pool_used(&fx.pool), used_a); /* sharing costs no tile */
 
     /* One short scan into b: only the tiles it changes are duplicated; a is untouched. */
@@ -140,17 +139,19 @@ static void test_tilemap_share_copies_on_write(void **state)
         pts[k].y_m = (float)(0.4 + 0.3 * sin(k * 0.07));
     }
     rs_tilemap_insert(&b, &fx.pool, &k_update, 0.5, 0.4, pts, BEAMS, fx.marks, &complete);
-    rs_lomap_insert(&b_dense, &k_update, 0.5, 0.4, pts, BEAMS, fx.marks);
     assert_int_equal(complete, 1);
-    assert_same_cells(&a, &fx.pool, &a_dense);
-    assert_same_cells(&b, &fx.pool, &b_dense);
+    assert_same_cells(&a, &fx.pool, &dense);
+    /* The same scan on the dense copy of a gives what b must hold. */
+    rs_lomap_insert(&dense, &k_update, 0.5, 0.4, pts, BEAMS, fx.marks);
+    assert_same_cells(&b, &fx.pool, &dense);
     const uint32_t added = rs_tile_pool_used(&fx.pool) - used_a;
     assert_true(added >= 1u && added <= 4u); /* a 0.6 m disc spans at most 2 x 2 tiles */
 
-    /* Sharing back makes b a's copy again and frees b's own tiles. */
+    /* Sharing back makes b a's copy again (the same tiles) and frees b's own tiles. */
     rs_tilemap_share(&b, &a, &fx.pool);
     assert_int_equal(rs_tile_pool_used(&fx.pool), used_a);
-    assert_same_cells(&b, &fx.pool, &a_dense);
+    assert_memory_equal(b.tiles, a.tiles, sizeof(uint32_t) * a.tiles_x * a.tiles_y);
+    assert_memory_equal(&b.frame, &a.frame, sizeof a.frame);
     rs_tilemap_share(&b, &b, &fx.pool); /* self-share: no change */
     assert_int_equal(rs_tile_pool_used(&fx.pool), used_a);
     fixture_close(&fx);

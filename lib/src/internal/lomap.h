@@ -148,9 +148,6 @@ static inline uint32_t rs_grid_insert_scan(const rs_lomap_t *g, const rs_lomap_u
 uint32_t rs_lomap_insert(rs_lomap_t *m, const rs_lomap_update_t *u, double sx_m, double sy_m,
                          const rs_point2f_t *world_points, uint32_t n, uint8_t *marks);
 
-/* Makes dst a copy of src (same geometry). Touches only both maps' known bounds. */
-void rs_lomap_copy(rs_lomap_t *dst, const rs_lomap_t *src);
-
 static inline int32_t rs_lomap_cell_x(const rs_lomap_t *m, double x_m)
 {
     return (int32_t)floor((x_m - m->origin_x_m) / m->resolution_m);

@@ -47,25 +47,6 @@ static inline uint32_t rs_tilemap_max_tiles(uint32_t width, uint32_t height)
 rs_status_t rs_tilemap_init(rs_tilemap_t *m, uint32_t width, uint32_t height, float resolution_m,
                             rs_arena_t *arena);
 
-/* The cells of the tile holding cell (ix, iy), inside the map. */
-static inline const int8_t *rs_tilemap_tile(const rs_tilemap_t *m, const rs_tile_pool_t *pool,
-                                            int32_t ix, int32_t iy)
-{
-    uint32_t slot = ((uint32_t)iy >> RS_TILE_SHIFT) * m->tiles_x + ((uint32_t)ix >> RS_TILE_SHIFT);
-    return pool->cells + (size_t)m->tiles[slot] * RS_TILE_CELLS;
-}
-
-/* Cell value, 0 (unknown) outside the map. */
-static inline int32_t rs_tilemap_get(const rs_tilemap_t *m, const rs_tile_pool_t *pool, int32_t ix,
-                                     int32_t iy)
-{
-    if (ix < 0 || iy < 0 || ix >= (int32_t)m->frame.width || iy >= (int32_t)m->frame.height) {
-        return 0;
-    }
-    return rs_tilemap_tile(m, pool, ix, iy)[((iy & (RS_TILE_SIDE - 1)) << RS_TILE_SHIFT) |
-                                            (ix & (RS_TILE_SIDE - 1))];
-}
-
 /* One row of cells, for scans along x without the per-cell tile arithmetic of rs_tilemap_get. */
 typedef struct rs_tilemap_row {
     const uint32_t *tiles; /* the row's tile indices */
@@ -85,6 +66,16 @@ static inline int32_t rs_tilemap_row_get(rs_tilemap_row_t r, int32_t ix)
 {
     return r.cells[(size_t)r.tiles[(uint32_t)ix >> RS_TILE_SHIFT] * RS_TILE_CELLS +
                    (size_t)(ix & (RS_TILE_SIDE - 1))];
+}
+
+/* Cell value, 0 (unknown) outside the map. */
+static inline int32_t rs_tilemap_get(const rs_tilemap_t *m, const rs_tile_pool_t *pool, int32_t ix,
+                                     int32_t iy)
+{
+    if (ix < 0 || iy < 0 || ix >= (int32_t)m->frame.width || iy >= (int32_t)m->frame.height) {
+        return 0;
+    }
+    return rs_tilemap_row_get(rs_tilemap_row(m, pool, iy), ix);
 }
 
 /* rs_lomap_insert on a tiled map: the same cells end with the same values. A shared or unknown
