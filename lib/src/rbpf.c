@@ -109,6 +109,7 @@ struct rs_rbpf {
     uint32_t map_tiles;     /* tiles of one full map */
     uint32_t collapses;     /* particles replaced by the best one for want of pool tiles */
     uint32_t peak_tiles;    /* most pool tiles in use after an update */
+    uint32_t shared_nodes;  /* leading nodes every particle's history shares (never shrinks) */
     rs_rng_t rng;
     rs_lomap_update_t update;
     uint8_t *marks;
@@ -692,6 +693,21 @@ static void insert_all(rs_rbpf_t *f, uint32_t idx, const rs_point2f_t *pts, uint
     if (used > f->peak_tiles) f->peak_tiles = used;
 }
 
+/* Extends the count of leading nodes all particles share. Histories are only ever copied whole or
+ * appended to, so a shared node stays shared and the count only grows: each update checks one
+ * node per particle, plus one more per node resampling has just made common. */
+static void advance_shared_history(rs_rbpf_t *f)
+{
+    while (f->shared_nodes < f->num_nodes) {
+        const rs_pose2_t a = f->p[0].traj[f->shared_nodes];
+        for (uint32_t i = 1; i < f->n; ++i) {
+            const rs_pose2_t b = f->p[i].traj[f->shared_nodes];
+            if (a.x_m != b.x_m || a.y_m != b.y_m || a.yaw_rad != b.yaw_rad) return;
+        }
+        f->shared_nodes++;
+    }
+}
+
 static uint32_t best_particle(const rs_rbpf_t *f)
 {
     uint32_t best = 0;
@@ -836,6 +852,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     const uint32_t idx = f->num_nodes++;
     f->stamps[idx] = in->stamp_us;
     insert_all(f, idx, in->points, n);
+    advance_shared_history(f);
     f->last_score = (float)(best_score / n);
     res->inserted = 1;
     res->node_index = idx;
@@ -890,6 +907,7 @@ void rs_rbpf_fill_stats(const rs_rbpf_t *f, rs_slam_stats_t *stats)
     stats->nodes = f->num_nodes;
     stats->points_outside_submap = f->points_outside;
     rs_rbpf_pool_counts(f, &stats->map_tiles, &stats->map_tiles_peak, &stats->particles_collapsed);
+    stats->shared_history_nodes = f->shared_nodes;
 }
 
 double rs_rbpf_neff(const rs_rbpf_t *f) { return f->neff; }
@@ -918,5 +936,12 @@ rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *po
 {
     RS_VERIFY(f != NULL && pose != NULL && i < f->n, RS_ERR_INVALID_ARG);
     *pose = f->p[i].pose;
+    return RS_OK;
+}
+
+rs_status_t rs_rbpf_particle_node(const rs_rbpf_t *f, uint32_t i, uint32_t k, rs_pose2_t *pose)
+{
+    RS_VERIFY(f != NULL && pose != NULL && i < f->n && k < f->num_nodes, RS_ERR_INVALID_ARG);
+    *pose = f->p[i].traj[k];
     return RS_OK;
 }

@@ -355,6 +355,63 @@ static void test_rbpf_shares_map_tiles_and_degrades_on_a_small_pool(void **state
     assert_memory_equal(a, b, sizeof(rs_pose2_t) * nodes[0]);
 }
 
+/* Leading nodes every particle's history shares, recounted from the histories themselves. */
+static uint32_t recount_shared_nodes(const rbpf_run_t *r, uint32_t particles)
+{
+    const uint32_t n = rs_rbpf_num_nodes(r->f);
+    for (uint32_t k = 0; k < n; ++k) {
+        rs_pose2_t a;
+        assert_int_equal(rs_rbpf_particle_node(r->f, 0, k, &a), RS_OK);
+        for (uint32_t i = 1; i < particles; ++i) {
+            rs_pose2_t b;
+            assert_int_equal(rs_rbpf_particle_node(r->f, i, k, &b), RS_OK);
+            if (memcmp(&a, &b, sizeof a) != 0) return k;
+        }
+    }
+    return n;
+}
+
+/* The shared-history count equals a recount after every scan. Never resampling, the particles
+ * share only the start; resampling at every update on sharp weights, few parents survive each
+ * time, so most of the run soon descends from one particle, though never its last nodes (each
+ * update's draws differ). */
+static void test_rbpf_counts_the_history_all_particles_share(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    const float thresholds[2] = {0.0f, 1.0f};
+    uint32_t shared_end[2], nodes_end[2];
+    for (int pass = 0; pass < 2; ++pass) {
+        rs_config_t cfg = test_config(8, 1);
+        cfg.rbpf.resample_threshold = thresholds[pass];
+        cfg.rbpf.ogain = pass == 1 ? 0.01f : cfg.rbpf.ogain; /* sharp weights: few parents survive */
+        rbpf_run_t r;
+        run_open(&r, &cfg);
+        uint32_t last = 0;
+        for (uint32_t k = 0; k < LOOP_FRAMES; ++k) {
+            rs_scan_result_t res;
+            add_frame(&r, k, 1, &res);
+            rs_slam_stats_t st;
+            memset(&st, 0, sizeof st);
+            rs_rbpf_fill_stats(r.f, &st);
+            assert_int_equal(st.shared_history_nodes, recount_shared_nodes(&r, 8));
+            assert_true(st.shared_history_nodes >= last); /* it never shrinks */
+            last = st.shared_history_nodes;
+        }
+        assert_int_equal(rs_rbpf_resamples(r.f) > 0u, pass == 1);
+        shared_end[pass] = last;
+        const uint32_t nodes = rs_rbpf_num_nodes(r.f);
+        nodes_end[pass] = nodes;
+        assert_true(last < nodes);
+        rs_pose2_t p;
+        assert_int_equal(rs_rbpf_particle_node(r.f, 0, nodes, &p), RS_ERR_INVALID_ARG);
+        assert_int_equal(rs_rbpf_particle_node(r.f, 8, 0, &p), RS_ERR_INVALID_ARG);
+        run_close(&r);
+    }
+    assert_int_equal(shared_end[0], 1); /* the start pose */
+    assert_true(2u * shared_end[1] > nodes_end[1]); /* measured: 36 of 39 */
+}
+
 static void test_rbpf_refuses_time_going_backwards_and_keeps_state(void **state)
 {
     (void)state;
@@ -489,6 +546,7 @@ int main(void)
         cmocka_unit_test(test_rbpf_does_not_allocate_after_init),
         cmocka_unit_test(test_rbpf_memory_grows_per_particle_and_refuses_short_arena),
         cmocka_unit_test(test_rbpf_shares_map_tiles_and_degrades_on_a_small_pool),
+        cmocka_unit_test(test_rbpf_counts_the_history_all_particles_share),
         cmocka_unit_test(test_rbpf_refuses_time_going_backwards_and_keeps_state),
         cmocka_unit_test(test_rbpf_refuses_updates_when_node_pool_full),
         cmocka_unit_test(test_rbpf_pre_search_absorbs_large_odometry_errors),

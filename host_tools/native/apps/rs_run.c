@@ -365,6 +365,8 @@ int main(int argc, char **argv)
         if (s->map_tiles > 0u) {
             printf("map tiles      %u, peak %u in use; particles collapsed %u\n", s->map_tiles,
                    s->map_tiles_peak, s->particles_collapsed);
+            printf("shared history first %u of %u nodes (one ancestor's: no loop can re-weigh them)\n",
+                   s->shared_history_nodes, s->nodes);
         }
         printf("wall time      %.3f s (median of %u)\nscans/s        %.1f\narena bytes    %zu (used %llu)\n", median,
                o.repeat, sps, bytes, (unsigned long long)s->arena_used_bytes);
@@ -386,11 +388,12 @@ int main(int argc, char **argv)
                 "], \"scans_per_s\": %.3f, \"arena_bytes\": %zu, \"beams_in\": %llu, \"beams_invalid\": %llu, "
                 "\"beams_out_of_range\": %llu, \"beams_low_amplitude\": %llu, \"beams_flying_pixel\": %llu, "
                 "\"capacity_errors\": %u, \"map_tiles\": %u, \"map_tiles_peak\": %u, \"particles_collapsed\": %u, "
+                "\"shared_history_nodes\": %u, "
                 "\"time_policy\": \"%s\", \"scans_without_odom\": %u}\n",
                 sps, bytes, (unsigned long long)s->beams_in, (unsigned long long)s->beams_invalid,
                 (unsigned long long)s->beams_out_of_range, (unsigned long long)s->beams_low_amplitude,
                 (unsigned long long)s->beams_flying_pixel, s->capacity_errors, s->map_tiles,
-                s->map_tiles_peak, s->particles_collapsed, ls.time_policy == RS_LOG_TIME_STAMPS ? "stamps" : "line_order", ls.scans_without_odom);
+                s->map_tiles_peak, s->particles_collapsed, s->shared_history_nodes, ls.time_policy == RS_LOG_TIME_STAMPS ? "stamps" : "line_order", ls.scans_without_odom);
         fclose(f);
     }
     return rc;

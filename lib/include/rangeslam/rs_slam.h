@@ -48,6 +48,8 @@ typedef struct rs_slam_stats {
     uint32_t map_tiles;             /* RBPF: tiles of the shared map pool (0 for the others) */
     uint32_t map_tiles_peak;        /* RBPF: most of them in use after any update */
     uint32_t particles_collapsed;   /* RBPF: particles made copies of the best for want of tiles */
+    uint32_t shared_history_nodes;  /* RBPF: leading nodes every particle's history shares: their
+                                     * drift is one hypothesis, which no later loop can re-weigh */
     uint64_t arena_used_bytes;
 } rs_slam_stats_t;
 

@@ -28,4 +28,7 @@ void rs_rbpf_pool_counts(const rs_rbpf_t *f, uint32_t *capacity, uint32_t *peak_
 /* Current pose of particle i; RS_ERR_INVALID_ARG for i out of range. */
 rs_status_t rs_rbpf_particle_pose(const rs_rbpf_t *f, uint32_t i, rs_pose2_t *pose);
 
+/* Pose of particle i at node k of its own history; RS_ERR_INVALID_ARG for i or k out of range. */
+rs_status_t rs_rbpf_particle_node(const rs_rbpf_t *f, uint32_t i, uint32_t k, rs_pose2_t *pose);
+
 #endif
