@@ -92,6 +92,7 @@ static const rs_config_key_t k_keys[] = {
     U32(116, "rbpf.map_size", rbpf.map_size_cells, 64, 16384, 1600, "map side (cells)"),
     F32(117, "rbpf.minimumScore", rbpf.minimum_score, 0.0, 100000.0, 0.0, "matched pose kept only above this score (sum over beams)"),
     F32(118, "rbpf.map_pool", rbpf.map_pool, 2.0, 1000.0, 8.0, "map tiles shared by all particles, in full maps"),
+    U32(119, "rbpf.trajectory", rbpf.trajectory, 0, 1, 1, "node poses: 0 best particle's history, 1 weighted mean of all particles' histories"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

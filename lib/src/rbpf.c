@@ -13,7 +13,9 @@
  * sample_proposal) and weighted by that proposal's normaliser. The weights are flattened by
  * ogain, the set is resampled (systematic, from the instance PRNG) when Neff <
  * resampleThreshold * N, and the scan is written into every particle's map. Each update is a
- * node; the particle with the highest accumulated log-likelihood gives the node poses.
+ * node. The node poses reported are the weighted mean of all particles' histories (mean_node;
+ * rbpf.trajectory 1) or GMapping's, the history of the particle with the highest accumulated
+ * log-likelihood (0). That best particle gives the map and the tracked pose either way.
  *
  * Maps: one int8 log-odds grid per particle (hit +4, miss -1: a cell is occupied when more than
  * a fifth of the rays that reached it ended there), kept as 32 x 32-cell tiles in one shared
@@ -717,6 +719,38 @@ static uint32_t best_particle(const rs_rbpf_t *f)
     return best;
 }
 
+/* Node k as the particles' weighted mean (weights as normalise() flattens them; uniform right after
+ * a resampling), yaw as the mean direction. The particles' histories sample the posterior over the
+ * whole path, so this is its mean. Where the scans cannot tell the histories apart (a bend between
+ * two loop closures fits the particle's own map as well as the truth does), the best particle is
+ * any one of them, and the mean lies in their midst. */
+static rs_pose2_t mean_node(const rs_rbpf_t *f, uint32_t k)
+{
+    const double gain = 1.0 / (f->rc.ogain * (double)f->n);
+    double lmax = -INFINITY;
+    for (uint32_t i = 0; i < f->n; ++i) {
+        if (f->p[i].weight > lmax) lmax = f->p[i].weight;
+    }
+    double sw = 0.0, x = 0.0, y = 0.0, c = 0.0, s = 0.0;
+    for (uint32_t i = 0; i < f->n; ++i) {
+        const double w = exp(gain * (f->p[i].weight - lmax));
+        const rs_pose2_t p = f->p[i].traj[k];
+        sw += w;
+        x += w * p.x_m;
+        y += w * p.y_m;
+        c += w * cos(p.yaw_rad);
+        s += w * sin(p.yaw_rad);
+    }
+    const rs_pose2_t m = {x / sw, y / sw, atan2(s, c)};
+    return m;
+}
+
+/* Node k as reported (rbpf.trajectory). */
+static rs_pose2_t reported_node(const rs_rbpf_t *f, uint32_t k)
+{
+    return f->rc.trajectory == RS_RBPF_TRAJECTORY_MEAN ? mean_node(f, k) : f->p[f->best].traj[k];
+}
+
 rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_result_t *res)
 {
     RS_VERIFY(f != NULL && in != NULL && res != NULL, RS_ERR_INVALID_ARG);
@@ -807,11 +841,14 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     if (!update) {
         f->linear_m = linear;
         f->angular_rad = angular;
-        /* The tracked pose, anchored to the best particle's last node. */
+        /* The tracked pose relative to the best particle's last node, placed on that node as
+         * reported, so the scan stays anchored to it. */
         const particle_t *b = &f->p[f->best];
         res->node_index = f->num_nodes - 1u;
-        res->pose = f->track;
         res->pose_in_node = rs_pose_between(b->traj[f->num_nodes - 1u], f->track);
+        res->pose = f->rc.trajectory == RS_RBPF_TRAJECTORY_MEAN
+                        ? rs_pose_compose(mean_node(f, res->node_index), res->pose_in_node)
+                        : f->track;
         res->match_score = f->last_score;
         return 0;
     }
@@ -856,7 +893,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
     f->last_score = (float)(best_score / n);
     res->inserted = 1;
     res->node_index = idx;
-    res->pose = f->p[f->best].pose;
+    res->pose = reported_node(f, idx);
     res->pose_in_node = rs_pose_identity();
     res->match_score = f->last_score;
     return 1;
@@ -874,7 +911,7 @@ rs_status_t rs_rbpf_node(const rs_rbpf_t *f, uint32_t i, uint64_t *stamp_us, rs_
 {
     RS_VERIFY(f != NULL && i < f->num_nodes, RS_ERR_INVALID_ARG);
     if (stamp_us != NULL) *stamp_us = f->stamps[i];
-    if (pose != NULL) *pose = f->p[f->best].traj[i];
+    if (pose != NULL) *pose = reported_node(f, i);
     return RS_OK;
 }
 

@@ -412,6 +412,80 @@ static void test_rbpf_counts_the_history_all_particles_share(void **state)
     assert_true(2u * shared_end[1] > nodes_end[1]); /* measured: 36 of 39 */
 }
 
+/* rbpf.trajectory changes what is reported, not the filter: both settings leave the same particle
+ * histories. The best setting reports the best particle's history; the mean (the default) a pose
+ * inside the particles' spread at every node, their common pose where they share one, and with
+ * one particle exactly its history. Scans stay anchored to their nodes (feed checks). */
+static void test_rbpf_reports_the_best_or_the_mean_history(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    enum { P = 15 };
+    static rs_pose2_t hist[2][P][LOOP_FRAMES];
+    double err[2];
+    uint32_t nodes = 0;
+    for (uint32_t mode = 0; mode < 2u; ++mode) {
+        rs_config_t cfg = test_config(P, 1);
+        assert_int_equal(cfg.rbpf.trajectory, RS_RBPF_TRAJECTORY_MEAN); /* the default */
+        cfg.rbpf.trajectory = mode;
+        rbpf_run_t r;
+        run_open(&r, &cfg);
+        feed(&r, 0, LOOP_FRAMES, 1);
+        nodes = rs_rbpf_num_nodes(r.f);
+        for (uint32_t i = 0; i < P; ++i) {
+            for (uint32_t k = 0; k < nodes; ++k) {
+                assert_int_equal(rs_rbpf_particle_node(r.f, i, k, &hist[mode][i][k]), RS_OK);
+            }
+        }
+        rs_slam_stats_t st;
+        memset(&st, 0, sizeof st);
+        rs_rbpf_fill_stats(r.f, &st);
+        for (uint32_t k = 0; k < nodes; ++k) {
+            rs_pose2_t node;
+            assert_int_equal(rs_rbpf_node(r.f, k, NULL, &node), RS_OK);
+            if (mode == RS_RBPF_TRAJECTORY_BEST) {
+                assert_memory_equal(&node, &hist[mode][rs_rbpf_best(r.f)][k], sizeof node);
+                continue;
+            }
+            double lo_x = INFINITY, hi_x = -INFINITY, lo_y = INFINITY, hi_y = -INFINITY, yaw_off = 0.0;
+            for (uint32_t i = 0; i < P; ++i) {
+                const rs_pose2_t q = hist[mode][i][k];
+                lo_x = fmin(lo_x, q.x_m);
+                hi_x = fmax(hi_x, q.x_m);
+                lo_y = fmin(lo_y, q.y_m);
+                hi_y = fmax(hi_y, q.y_m);
+                yaw_off = fmax(yaw_off, fabs(rs_wrap_angle(q.yaw_rad - node.yaw_rad)));
+            }
+            assert_true(node.x_m >= lo_x - 1e-9 && node.x_m <= hi_x + 1e-9);
+            assert_true(node.y_m >= lo_y - 1e-9 && node.y_m <= hi_y + 1e-9);
+            assert_true(yaw_off < 0.05); /* the particles agree in yaw to a few degrees here */
+            if (k < st.shared_history_nodes) {
+                const rs_pose2_t q = hist[mode][0][k];
+                assert_true(fabs(node.x_m - q.x_m) < 1e-9 && fabs(node.y_m - q.y_m) < 1e-9 &&
+                            fabs(rs_wrap_angle(node.yaw_rad - q.yaw_rad)) < 1e-9);
+            }
+        }
+        double mean_pos;
+        node_errors(&r, &err[mode], &mean_pos);
+        run_close(&r);
+    }
+    assert_memory_equal(hist[0], hist[1], sizeof hist[0]);
+    assert_true(err[RS_RBPF_TRAJECTORY_MEAN] < 0.3 && err[RS_RBPF_TRAJECTORY_BEST] < 0.3);
+
+    rs_config_t one = test_config(1, 1);
+    rbpf_run_t r;
+    run_open(&r, &one);
+    feed(&r, 0, 60, 1);
+    for (uint32_t k = 0; k < rs_rbpf_num_nodes(r.f); ++k) {
+        rs_pose2_t node, q;
+        assert_int_equal(rs_rbpf_node(r.f, k, NULL, &node), RS_OK);
+        assert_int_equal(rs_rbpf_particle_node(r.f, 0, k, &q), RS_OK);
+        assert_true(fabs(node.x_m - q.x_m) < 1e-12 && fabs(node.y_m - q.y_m) < 1e-12 &&
+                    fabs(rs_wrap_angle(node.yaw_rad - q.yaw_rad)) < 1e-12);
+    }
+    run_close(&r);
+}
+
 static void test_rbpf_refuses_time_going_backwards_and_keeps_state(void **state)
 {
     (void)state;
@@ -547,6 +621,7 @@ int main(void)
         cmocka_unit_test(test_rbpf_memory_grows_per_particle_and_refuses_short_arena),
         cmocka_unit_test(test_rbpf_shares_map_tiles_and_degrades_on_a_small_pool),
         cmocka_unit_test(test_rbpf_counts_the_history_all_particles_share),
+        cmocka_unit_test(test_rbpf_reports_the_best_or_the_mean_history),
         cmocka_unit_test(test_rbpf_refuses_time_going_backwards_and_keeps_state),
         cmocka_unit_test(test_rbpf_refuses_updates_when_node_pool_full),
         cmocka_unit_test(test_rbpf_pre_search_absorbs_large_odometry_errors),

@@ -223,8 +223,9 @@ def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: di
     tag = f"{algorithm}_{dataset}" + "".join(f"_{k.split('.')[-1]}{v:g}" for k, v in sorted(params.items()))
     pgm, traj = work / f"{tag}.pgm", work / f"{tag}.txt"
     merged = {**BASE_PARAMS[algorithm], **params}
-    if algorithm == "graph" and dataset in RADISH:
-        # These logs' odometry is too poor to anchor the refinement to (see the profile's comment).
+    if algorithm in ("graph", "rbpf") and dataset in RADISH:
+        # The logs' profile: their odometry is too poor to anchor the graph's refinement to, and
+        # their loops are too long for the RBPF's default particles (see the profile's comment).
         merged = {**load_parameters(RADISH_PROFILE), **merged}
     try:
         res = run_slam(log, map_out=pgm, traj_out=traj, params=merged, algorithm=ALGORITHMS[algorithm])

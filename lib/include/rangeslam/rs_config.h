@@ -22,6 +22,12 @@ typedef enum rs_algorithm {
     RS_ALGORITHM_RBPF = 2    /* Rao-Blackwellized particle filter (GMapping-style) */
 } rs_algorithm_t;
 
+/* Which node poses the RBPF reports (rbpf.trajectory). */
+typedef enum rs_rbpf_trajectory {
+    RS_RBPF_TRAJECTORY_BEST = 0, /* the history of the particle with the highest run-long weight (GMapping) */
+    RS_RBPF_TRAJECTORY_MEAN = 1  /* the weighted mean of every particle's history (default) */
+} rs_rbpf_trajectory_t;
+
 typedef struct rs_range_filter_config {
     float min_range_m;             /* beams closer than this are dropped */
     float max_range_m;             /* beams farther than this are dropped */
@@ -122,6 +128,7 @@ typedef struct rs_rbpf_config {
     uint32_t map_size_cells;
     float minimum_score;   /* a particle keeps its odometry sample when the match scores lower */
     float map_pool;        /* shared map tiles, in full maps (>= 2) */
+    uint32_t trajectory;   /* rs_rbpf_trajectory_t: which node poses are reported */
 } rs_rbpf_config_t;
 
 typedef struct rs_config {

@@ -100,7 +100,8 @@ void rs_slam_get_stats(const rs_slam_t *slam, rs_slam_stats_t *stats);
 rs_pose2_t rs_slam_current_pose(const rs_slam_t *slam);
 
 /* Number of trajectory nodes, and node i's stamp and current (optimised) pose.
- * rs_slam_node returns RS_ERR_INVALID_ARG for i out of range. */
+ * rs_slam_node returns RS_ERR_INVALID_ARG for i out of range. O(1), except the RBPF with
+ * rbpf.trajectory 1 (the default): O(particles), a weighted mean over the particles. */
 uint32_t rs_slam_num_nodes(const rs_slam_t *slam);
 rs_status_t rs_slam_node(const rs_slam_t *slam, uint32_t i, uint64_t *stamp_us, rs_pose2_t *pose);
 

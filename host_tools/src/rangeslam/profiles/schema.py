@@ -184,6 +184,8 @@ KEYS: tuple[Key, ...] = (
         "matched pose kept only above this score (sum over beams)"),
     Key(118, "rbpf.map_pool", "f32", 2, 1000, 8,
         "map tiles shared by all particles, in full maps"),
+    Key(119, "rbpf.trajectory", "u32", 0, 1, 1,
+        "node poses: 0 best particle's history, 1 weighted mean of all particles' histories"),
 )
 
 SENSORS: dict[str, int] = {

@@ -81,4 +81,5 @@ KEYS = [
     (116, 'rbpf.map_size', 'int', 64.0, 16384.0, 1600.0, 'map side (cells)'),
     (117, 'rbpf.minimumScore', 'real', 0.0, 100000.0, 0.0, 'matched pose kept only above this score (sum over beams)'),
     (118, 'rbpf.map_pool', 'real', 2.0, 1000.0, 8.0, 'map tiles shared by all particles, in full maps'),
+    (119, 'rbpf.trajectory', 'int', 0.0, 1.0, 1.0, "node poses: 0 best particle's history, 1 weighted mean of all particles' histories"),
 ]

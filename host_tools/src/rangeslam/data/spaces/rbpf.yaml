@@ -1,7 +1,8 @@
 # The GMapping-style particle filter: particle count, the four odometry error terms of the motion
 # model, the update thresholds, selective resampling, and the scan matcher's sigmas, likelihood
-# gain and step. Memory grows linearly with rbpf.particles (one map each, see rbpf.c), so the
-# upper bound is a budget as much as a search range. rbpf.delta and rbpf.map_size stay fixed.
+# gain and step. Memory grows with rbpf.particles (a tile table and a node list each) and with
+# the shared tile pool, rbpf.map_pool (see rbpf.c), so the upper bound is a budget as much as a
+# search range. rbpf.delta, rbpf.map_size, rbpf.map_pool and rbpf.trajectory stay fixed.
 name: rbpf
 fixed:
   algorithm: 2
