@@ -592,17 +592,30 @@ static void copy_particle(rs_rbpf_t *f, uint32_t dst, uint32_t src)
     memcpy(d->traj, s->traj, sizeof(rs_pose2_t) * f->num_nodes);
 }
 
-/* Normalises the weights (gmapping's updateTreeWeights/normalize) and returns Neff. */
-static double normalise(rs_rbpf_t *f)
+static double max_log_weight(const rs_rbpf_t *f)
 {
-    const double gain = 1.0 / (f->rc.ogain * (double)f->n);
     double lmax = -INFINITY;
     for (uint32_t i = 0; i < f->n; ++i) {
         if (f->p[i].weight > lmax) lmax = f->p[i].weight;
     }
+    return lmax;
+}
+
+/* Particle i's weight flattened by ogain (gmapping's normalize), unnormalised: relative to the
+ * largest log-weight lmax (max_log_weight), so the best particle's is 1. */
+static double flat_weight(const rs_rbpf_t *f, uint32_t i, double lmax)
+{
+    const double gain = 1.0 / (f->rc.ogain * (double)f->n);
+    return exp(gain * (f->p[i].weight - lmax));
+}
+
+/* Normalises the weights (gmapping's updateTreeWeights/normalize) and returns Neff. */
+static double normalise(rs_rbpf_t *f)
+{
+    const double lmax = max_log_weight(f);
     double sum = 0.0;
     for (uint32_t i = 0; i < f->n; ++i) {
-        f->w[i] = exp(gain * (f->p[i].weight - lmax));
+        f->w[i] = flat_weight(f, i, lmax);
         sum += f->w[i];
     }
     double sq = 0.0;
@@ -719,21 +732,17 @@ static uint32_t best_particle(const rs_rbpf_t *f)
     return best;
 }
 
-/* Node k as the particles' weighted mean (weights as normalise() flattens them; uniform right after
- * a resampling), yaw as the mean direction. The particles' histories sample the posterior over the
+/* Node k as the particles' weighted mean (flat_weight, as normalise() weighs them; uniform right
+ * after a resampling), yaw as the mean direction. The particles' histories sample the posterior over the
  * whole path, so this is its mean. Where the scans cannot tell the histories apart (a bend between
  * two loop closures fits the particle's own map as well as the truth does), the best particle is
  * any one of them, and the mean lies in their midst. */
 static rs_pose2_t mean_node(const rs_rbpf_t *f, uint32_t k)
 {
-    const double gain = 1.0 / (f->rc.ogain * (double)f->n);
-    double lmax = -INFINITY;
-    for (uint32_t i = 0; i < f->n; ++i) {
-        if (f->p[i].weight > lmax) lmax = f->p[i].weight;
-    }
+    const double lmax = max_log_weight(f);
     double sw = 0.0, x = 0.0, y = 0.0, c = 0.0, s = 0.0;
     for (uint32_t i = 0; i < f->n; ++i) {
-        const double w = exp(gain * (f->p[i].weight - lmax));
+        const double w = flat_weight(f, i, lmax);
         const rs_pose2_t p = f->p[i].traj[k];
         sw += w;
         x += w * p.x_m;
