@@ -1,9 +1,6 @@
 # tune-profile: Bayesian optimisation of the core's parameters (host_tools/src/rangeslam/tuning).
-TUNER_SCHEMA_PY := host_tools/src/rangeslam/tuning/_schema_keys.py
 
-.PHONY: tuner-schema test-tuner bench-tuner bench-tuner-quick
-tuner-schema: ## regenerate the tuner's Python mirror of the key table in lib/src/config.c
-	@$(PY) -m rangeslam.tuning.schema --write
+.PHONY: test-tuner bench-tuner bench-tuner-quick
 
 test-tuner: .venv/.stamp ## run the tuner's pytest suites only
 	@$(PY) -m pytest -q tests/python/test_tuning_*.py $(PYTEST_ARGS)

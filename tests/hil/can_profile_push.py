@@ -156,6 +156,7 @@ def raw_nack(link: str, blob: bytes) -> str:
 def run(out: Path, qemu: str) -> None:
     from rangeslam.profiles import format as pformat
     from rangeslam.profiles import schema
+    from rangeslam.profiles import text as ptext
 
     for name, text in [("good.yaml", PROFILE_GOOD), ("wrong.yaml", PROFILE_WRONG_SENSOR),
                        ("big.yaml", PROFILE_TOO_BIG)]:
@@ -178,7 +179,7 @@ def run(out: Path, qemu: str) -> None:
         rc, _, err, _ = push_cli(link, out / "wrong.yaml")
         check(rc == 1 and "sensor" in err, f"wrong sensor refused before sending ({err.strip()})")
 
-        good = pformat.load_yaml(out / "good.yaml")
+        good = ptext.read_profile(out / "good.yaml").device_profile()
         other = pformat.Profile(sensor_id=schema.SENSORS["ld06"], params=dict(good.params))
         name = raw_nack(link, pformat.encode(other, seq=1))
         check(name == "WRONG_SENSOR", f"a blob for another sensor sent anyway: NACK {name}")

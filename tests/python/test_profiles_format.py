@@ -12,6 +12,7 @@ from _profiles_helpers import tool, tool_json
 from rangeslam.errors import InputError
 from rangeslam.profiles import format as pformat
 from rangeslam.profiles import schema
+from rangeslam.profiles import text as ptext
 
 LD06 = schema.SENSORS["ld06"]
 
@@ -120,17 +121,18 @@ def test_host_validation_names_the_bad_parameter() -> None:
 def test_yaml_round_trip_and_clear_errors(tmp_path: Path) -> None:
     prof = pformat.Profile(LD06, {"max_range": 8.0, "submaps.num_range_data": 50}, 9)
     path = tmp_path / "p.yaml"
-    path.write_text(pformat.to_yaml(prof))
-    back = pformat.load_yaml(path)
+    ptext.write_profile(path, ptext.from_device(prof))
+    back = ptext.read_profile(path).device_profile()
     assert (back.sensor_id, back.seq, back.params) == (LD06, 9, prof.params)
     assert pformat.encode(back) == pformat.encode(prof)
     (tmp_path / "bad.yaml").write_text("sensor: ld06\nparams: [1, 2]\n")
     with pytest.raises(InputError, match="params"):
-        pformat.load_yaml(tmp_path / "bad.yaml")
+        ptext.read_profile(tmp_path / "bad.yaml")
     (tmp_path / "nosensor.yaml").write_text("params: {max_range: 3}\n")
     with pytest.raises(InputError, match="sensor"):
-        pformat.load_yaml(tmp_path / "nosensor.yaml")
+        ptext.read_profile(tmp_path / "nosensor.yaml").device_profile()
     with pytest.raises(InputError, match="unknown sensor"):
         pformat.sensor_id("lidar9000")
-    with pytest.raises(InputError, match="no such profile"):
-        pformat.load_yaml(tmp_path / "missing.yaml")
+    assert pformat.sensor_id("ydlidar-x4") == schema.SENSORS["ydlidar_x4"]  # the drivers' spelling
+    with pytest.raises(InputError, match="not found"):
+        ptext.read_profile(tmp_path / "missing.yaml")

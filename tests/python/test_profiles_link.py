@@ -20,6 +20,7 @@ from _profiles_helpers import (
 from rangeslam.profiles import format as pformat
 from rangeslam.profiles import link, schema
 from rangeslam.profiles import push as pushcli
+from rangeslam.profiles import text as ptext
 from rangeslam.profiles.link import LinkClient, NackError, StreamChannel
 
 LD06 = schema.SENSORS["ld06"]
@@ -142,8 +143,8 @@ def test_push_and_get_profile_commands_over_a_pty(tmp_path: Path, capsys) -> Non
         assert "STALE" in capsys.readouterr().err
         out = tmp_path / "running.yaml"
         assert pushcli.main_get(["--link", f"serial://{pty}", "--out", str(out)]) == 0
-        got = pformat.load_yaml(out)
-        assert got.seq == 1 and got.params["max_range"] == pytest.approx(7.25)
+        got = ptext.read_profile(out)
+        assert got.sequence == 1 and got.params["max_range"] == pytest.approx(7.25)
         assert pushcli.main_push(["--link", "serial:///dev/does-not-exist", str(good)]) == 1
         assert "cannot open" in capsys.readouterr().err
     finally:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from rangeslam.profiles.text import read_profile
 from rangeslam.tuning.cli import main
 
 SPACE = {"name": "t3", "parameters": [
@@ -50,10 +51,11 @@ def test_tune_writes_profile_and_report(files, capsys):
                "--runner", "synthetic:noise=0.002,fail_above=0.9", "--report", str(files["dir"] / "rep"),
                "--quiet", "--seed", "5"])
     assert rc == 0
-    prof = yaml.safe_load(out.read_text())
-    assert prof["sensor"] == "test-lidar"
+    read = read_profile(out)  # the one reader takes what tune-profile writes
+    prof = read.params
+    assert read.sensor == "test-lidar" and read.metadata["tuning"]["space"] == "t3"
     assert type(prof["optimize_every_n_nodes"]) is int and 50 <= prof["optimize_every_n_nodes"] <= 2000
-    meta = prof["tuning"]
+    meta = read.metadata["tuning"]
     assert meta["budget"] == 12 and meta["trials"] == 12 and meta["space"] == "t3"
     assert meta["datasets"] == ["a", "b"] and meta["error"]["observed_m"] < meta["baseline_error_m"]
     rows = _db_rows(out.with_name("P.tuning") / "trials.sqlite")

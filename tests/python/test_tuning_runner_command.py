@@ -150,7 +150,8 @@ def test_tuning_an_external_system_end_to_end(box: dict[str, Path], capsys) -> N
     best = next(r for r in rows if r[0] == meta["error"]["trial"])
     rendered = (box["dir"] / "box_best.box.lua").read_text()
     bp = yaml.safe_load(best[3])
-    assert prof["box.map_scale"] == bp["box.map_scale"] and prof["box.mode"] == "2d"
+    assert prof["schema"] == "external" and "format" not in prof
+    assert prof["params"]["box.map_scale"] == bp["box.map_scale"] and prof["params"]["box.mode"] == "2d"
     assert f"map_scale = {format_value(bp['box.map_scale'])}," in rendered and "seed = 0,  -- \n" in rendered
     md = (box["dir"] / "rep" / "report.md").read_text()
     assert "| box.map_scale | 0.8 – 1.25 | log | real | 1.1 |" in md

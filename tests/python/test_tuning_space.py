@@ -11,17 +11,18 @@ import yaml
 from rangeslam.errors import InputError
 from rangeslam.tuning.data import Dataset, DataSpec, data_from_mapping, load_data
 from rangeslam.tuning.runners import TrialResult, aggregate
-from rangeslam.tuning.schema import load_keys, parse_config_c, render_module
+from rangeslam.tuning.schema import load_keys
 from rangeslam.tuning.space import Param, SearchSpace, load_space, space_from_mapping
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_schema_mirror_equals_the_key_table_in_config_c():
-    parsed = parse_config_c(ROOT / "lib" / "src" / "config.c")
-    mirror = (ROOT / "host_tools/src/rangeslam/tuning/_schema_keys.py").read_text()
-    assert render_module(parsed, "lib/src/config.c") == mirror, "run `make tuner-schema`"
+def test_tuner_schema_is_the_profiles_mirror():
+    # the mirror itself is checked against the C table by test_profiles_schema.py
+    from rangeslam.profiles import schema
+
     keys = load_keys()
+    assert [k.name for k in keys.values()] == [k.name for k in schema.KEYS]
     assert keys["constraint_builder.min_score"].high == pytest.approx(0.99)
     assert keys["optimize_every_n_nodes"].type == "int"
     assert keys["motion_filter.max_angle_radians"].default == pytest.approx(math.pi / 180)

@@ -22,12 +22,12 @@ from tqdm import tqdm
 
 from .errors import InputError, RangeslamError
 from .native import shared_data
-from .parameters import load_parameters
+from .profiles.keys import ALGORITHMS
+from .profiles.text import load_parameters
 from .slam_runner import run_slam
 
 RADISH_PROFILE = Path(__file__).parent / "data" / "profiles" / "radish-sick-lms.yaml"
 
-ALGORITHMS = {"graph": 0, "hector": 1, "rbpf": 2}
 RADISH = ("intel", "aces", "csail", "freiburg-079", "seattle")
 SIM = (("sim-lidar", "lidar"), ("sim-itof", "itof"))
 SIM_WORLD = "procedural:apartment:1"

@@ -17,7 +17,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from .native import shared_data
-from .parameters import load_parameters
+from .profiles.text import load_parameters
 from .slam_runner import run_slam
 from .trajectory import Trajectory, evaluate, load_trajectory, match
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from .commands.eval_traj import evaluate_files
 from .evaluation import evaluate_maps
 from .evaluation.overlay import write_overlay
-from .parameters import load_parameters
+from .profiles.text import load_parameters
 from .slam_runner import run_slam
 
 CASES = [

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Mapping
 
 from .native import run_native
-from .parameters import format_value
+from .profiles.text import format_value
 
 
 @dataclass

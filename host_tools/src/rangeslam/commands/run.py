@@ -7,7 +7,8 @@ import tempfile
 from pathlib import Path
 
 from ..errors import InputError
-from ..parameters import ALGORITHMS, load_parameters, normalise
+from ..profiles.keys import ALGORITHMS
+from ..profiles.text import load_parameters, normalise
 from ..slam_runner import run_slam
 from ..tum import convert_trajectory
 
@@ -29,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run the rangeslam core on a recorded log.", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--log", required=True, help="CARMEN log (plain or .gz) or Hokuyo rover log")
-    p.add_argument("--profile", help="parameter profile YAML")
+    p.add_argument("--profile", help="parameter profile (any layout), or a shipped one by name (rangeslam profiles)")
     p.add_argument("--algorithm", choices=sorted(ALGORITHMS), help="front-end (default: the profile's, else graph)")
     p.add_argument("--map-out", required=True, help="map PGM path (a YAML is written beside it)")
     p.add_argument("--traj-out", help="trajectory output, one `stamp x y theta` line per scan")
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         if not sep:
             raise InputError(f"--set expects KEY=VALUE, got {item!r}")
         try:
-            params.update(normalise({key: float(value)}))
+            params.update(normalise({key: float(value)}, "--set"))
         except ValueError as exc:
             raise InputError(f"--set {key}: {value!r} is not a number") from exc
     Path(args.map_out).parent.mkdir(parents=True, exist_ok=True)

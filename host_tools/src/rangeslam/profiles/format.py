@@ -1,14 +1,8 @@
-"""Profiles for people (YAML) and for devices (the binary blob of lib/include/rangeslam/rs_profile.h).
+"""Profiles for devices: the binary blob of lib/include/rangeslam/rs_profile.h (encode, decode,
+validate). The text forms are text.py's.
 
 The binary form is built exactly as the C encoder builds it (same field order, same float32 bits,
-same CRC), so a blob made here is the blob the device stores. YAML form::
-
-    format: rangeslam-profile/1
-    sensor: ld06              # a name from schema.SENSORS, or a number
-    sequence: 7               # optional: push-profile uses the device's running sequence + 1
-    params:
-      max_range: 8.0
-      constraint_builder.min_score: 0.62
+same CRC), so a blob made here is the blob the device stores.
 
 Every parameter the profile lists is encoded (all keys with all_keys=True): the device applies a
 profile onto its board's default config, so a listed value must travel even when it equals the
@@ -23,18 +17,17 @@ import math
 import struct
 import zlib
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from . import schema
+from . import keys, schema
 
 FORMAT_TAG = "rangeslam-profile/1"
 FLAG_ALL_KEYS = 0x0001
 TYPE_CODE = {"f32": 0, "u32": 1}
 _HEADER = struct.Struct("<IBBHIIHH")  # magic, major, minor, header_bytes, sensor, seq, payload, flags
-_KEYS_BY_NAME = {k.name: k for k in schema.KEYS}
-_KEYS_BY_ID = {k.id: k for k in schema.KEYS}
+_KEYS_BY_NAME = keys.BY_NAME
+_KEYS_BY_ID = keys.BY_ID
 
 
 class ProfileError(InputError):
@@ -57,7 +50,7 @@ def sensor_id(sensor: str | int) -> int:
         if not 0 < sensor <= 0xFFFFFFFF:
             raise InputError(f"sensor id {sensor} is outside 1..0xFFFFFFFF")
         return sensor
-    text = str(sensor).strip()
+    text = keys.normalise_sensor_name(str(sensor))
     if text in schema.SENSORS:
         return schema.SENSORS[text]
     try:
@@ -83,7 +76,8 @@ def check_value(name: str, value: Any) -> float | int:
     """The value as the device will hold it, or ProfileError(RS_ERR_NOT_FOUND / RS_ERR_BAD_CONFIG)."""
     key = _KEYS_BY_NAME.get(name)
     if key is None:
-        raise ProfileError("RS_ERR_NOT_FOUND", f"unknown parameter {name!r}", name)
+        raise ProfileError("RS_ERR_NOT_FOUND", f"unknown parameter {name!r} (nearest valid key: "
+                                               f"{keys.nearest(name)})", name)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ProfileError("RS_ERR_BAD_CONFIG", f"{name}: {value!r} is not a number", name)
     held: float | int
@@ -207,49 +201,14 @@ def decode(blob: bytes, expected_sensor: int | None = None) -> Profile:
     return Profile(sensor_id=sid, params=params, seq=seq, flags=flags)
 
 
-def from_mapping(data: Any, origin: str = "profile") -> Profile:
-    """A Profile from parsed YAML (see the module doc)."""
-    import yaml  # noqa: F401  (only for the error type below)
+def mismatches(params: dict[str, Any], device: Profile) -> list[str]:
+    """The parameters whose value on the device (its decoded profile over the defaults) is not the
+    value asked for, rounded as the device holds it; one 'key = held (wanted w)' line each."""
+    held = device.config()
+    out = []
+    for name, value in params.items():
+        want = check_value(name, value)
+        if name not in held or _bits(_KEYS_BY_NAME[name], held[name]) != _bits(_KEYS_BY_NAME[name], want):
+            out.append(f"{name} = {held.get(name)!r} (wanted {want!r})")
+    return out
 
-    if not isinstance(data, dict):
-        raise InputError(f"{origin}: expected a mapping with sensor and params")
-    fmt = data.get("format", FORMAT_TAG)
-    if fmt != FORMAT_TAG:
-        raise InputError(f"{origin}: format {fmt!r} is not {FORMAT_TAG!r}")
-    if "sensor" not in data:
-        raise InputError(f"{origin}: 'sensor' is required (one of {', '.join(sorted(schema.SENSORS))})")
-    params = data.get("params", {})
-    if not isinstance(params, dict):
-        raise InputError(f"{origin}: 'params' must be a mapping of parameter names to numbers")
-    seq = data.get("sequence")
-    if seq is not None and (isinstance(seq, bool) or not isinstance(seq, int)):
-        raise InputError(f"{origin}: 'sequence' must be an integer")
-    prof = Profile(sensor_id=sensor_id(data["sensor"]), params=dict(params), seq=seq)
-    try:
-        prof.config()
-    except ProfileError as exc:
-        raise ProfileError(exc.code, f"{origin}: {exc}", exc.key) from None
-    return prof
-
-
-def load_yaml(path: str | Path) -> Profile:
-    import yaml
-
-    p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such profile file") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{p}: not valid YAML: {exc}") from None
-    return from_mapping(data, str(p))
-
-
-def to_yaml(profile: Profile) -> str:
-    import yaml
-
-    data: dict[str, Any] = {"format": FORMAT_TAG, "sensor": sensor_name(profile.sensor_id)}
-    if profile.seq is not None:
-        data["sequence"] = profile.seq
-    data["params"] = {k: (float(f"{v:.9g}") if isinstance(v, float) else v) for k, v in profile.params.items()}
-    return yaml.safe_dump(data, sort_keys=False)

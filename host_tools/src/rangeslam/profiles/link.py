@@ -302,7 +302,8 @@ def _key_name(key_id: int) -> str | None:
 
 
 def push(client: LinkClient, profile: pformat.Profile, verify: bool = False) -> tuple[int, bool]:
-    """INFO, encode (sequence = running + 1 unless the profile fixes one), PUT, COMMIT[, GET and compare].
+    """INFO, encode (sequence = running + 1 unless the profile fixes one), PUT, COMMIT[, GET: every
+    parameter of the profile as the device holds it (float32), then the bytes].
     Returns (sequence, stored) where stored is False when the device already ran this profile."""
     info = client.info()
     if info.sensor_id != profile.sensor_id:
@@ -319,6 +320,9 @@ def push(client: LinkClient, profile: pformat.Profile, verify: bool = False) -> 
     got_seq, stored = client.commit(blob)
     if verify:
         back = client.get_profile()
+        wrong = pformat.mismatches(profile.params, pformat.decode(back, expected_sensor=info.sensor_id))
+        if wrong:
+            raise LinkError("verify failed: the device runs " + "; ".join(wrong))
         if back != blob:
             raise LinkError("verify failed: the device's running profile differs from the one pushed")
     return got_seq, stored

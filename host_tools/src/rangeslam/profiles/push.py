@@ -9,6 +9,7 @@ import sys
 
 from ..errors import RangeslamError
 from . import format as pformat
+from . import text
 from .link import LinkClient, NackError, push
 from .transports import open_link
 
@@ -22,6 +23,10 @@ PUSH_EPILOG = """examples:
   push-profile --link can://can0 --verify tuned.yaml
   push-profile --link 'can:///dev/ttyACM0?interface=slcan&bitrate=500000' --timeout 1 tuned.yaml
   push-profile --link usb://1209:0001 --seq 12 tuned.yaml
+  push-profile --link serial:///dev/ttyUSB0 itof-80deg          a shipped profile, by name
+PROFILE is any profile layout (tune-profile's output, `format: rangeslam-profile/1`, a board file).
+A profile without parameters is refused unless --allow-empty (it would reset the device to its
+board's defaults). --verify reads the profile back and checks every parameter as the device holds it.
 The sequence number is the device's running one + 1 unless --seq or the file's `sequence` sets it.
 Every refusal names its reason (WRONG_SENSOR, BAD_VALUE with the parameter, STALE, NO_MEMORY, ...).
 """
@@ -50,13 +55,20 @@ def main_push(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="push-profile", description="Send a parameter profile to a device.",
                                  epilog=PUSH_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     _link_args(ap)
-    ap.add_argument("profile", help="PROFILE.yaml (format: rangeslam-profile/1)")
+    ap.add_argument("profile", help="PROFILE.yaml, or the name of a shipped profile (rangeslam profiles)")
     ap.add_argument("--seq", type=int, help="sequence number to give the profile")
-    ap.add_argument("--verify", action="store_true", help="read the profile back and compare bytes")
+    ap.add_argument("--verify", action="store_true",
+                    help="read the profile back; every parameter must be the file's (float32) and the bytes equal")
+    ap.add_argument("--allow-empty", action="store_true",
+                    help="push a profile with no parameters (the board's defaults)")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     args = ap.parse_args(argv)
     try:
-        prof = pformat.load_yaml(args.profile)
+        doc = text.read_profile(args.profile)
+        if not doc.params and not args.allow_empty:
+            raise RangeslamError(f"{doc.source} holds no parameters; pushing it would run the board's "
+                                 "defaults (pass --allow-empty if that is what you want)")
+        prof = doc.device_profile()
         if args.seq is not None:
             prof.seq = args.seq
         ch, client = _client(args)
@@ -71,14 +83,16 @@ def main_push(argv: list[str] | None = None) -> int:
     except RangeslamError as exc:
         print(f"push-profile: error: {exc}", file=sys.stderr)
         return 1
-    result = {"sequence": seq, "stored": stored, "running_seq": info.running_seq, "resends": client.resends,
+    result = {"sequence": seq, "stored": stored, "parameters": len(prof.params), "running_seq": info.running_seq,
+              "resends": client.resends,
               "verified": bool(args.verify)}
     if args.json:
         print(json.dumps(result))
     else:
         what = "stored and scheduled" if stored else "already running (nothing written)"
-        print(f"profile {args.profile}: sequence {seq} {what}; device reports sequence {info.running_seq}"
-              + ("; verified" if args.verify else ""))
+        checked = f"; verified ({len(prof.params)} parameters)" if args.verify else ""
+        print(f"profile {args.profile}: {len(prof.params)} parameters, sequence {seq} {what}; "
+              f"device reports sequence {info.running_seq}{checked}")
     return 0
 
 
@@ -103,13 +117,13 @@ def main_get(argv: list[str] | None = None) -> int:
     except RangeslamError as exc:
         print(f"get-profile: error: {exc}", file=sys.stderr)
         return 1
-    text = pformat.to_yaml(prof)
+    out = text.dump(text.from_device(prof))
     if args.info:
         print(f"sensor {pformat.sensor_name(info.sensor_id)}, sequence {info.running_seq} ({info.source}), "
               f"{len(blob)} bytes, capabilities 0x{info.capabilities:x}", file=sys.stderr)
     if args.out:
         with open(args.out, "w") as f:
-            f.write(text)
+            f.write(out)
     else:
-        sys.stdout.write(text)
+        sys.stdout.write(out)
     return 0

@@ -115,7 +115,7 @@ def _tune(args: argparse.Namespace) -> int:
     }
     if res.baseline is not None:
         meta["baseline_error_m"] = res.baseline.value
-    write_profile(args.out, study.profile_params(best.params), data.sensor, meta)
+    write_profile(args.out, study.profile_params(best.params), data.sensor, meta, external=space.external)
     print(f"best trial {best.id}: {data.metric} {best.value:.4g} (predicted {res.predicted_mean:.4g} "
           f"± {res.predicted_sd:.2g}); profile written to {args.out}")
     if isinstance(runner, CommandRunner) and runner.render is not None:
@@ -145,7 +145,8 @@ def _transfer(args: argparse.Namespace) -> int:
             "validate": validate, "metric": data.metric,
             "dispersion_std_pct": {r["parameter"]: round(r["std_pct"], 2) for r in res.dispersion},
             "validation_m": {v: {k: e.value for k, e in d.items()} for v, d in res.validation.items()}}
-    write_profile(args.out, {**data.base_profile, **space.fixed, **res.transferred}, data.sensor, meta)
+    write_profile(args.out, {**data.base_profile, **space.fixed, **res.transferred}, data.sensor, meta,
+                  external=space.external)
     print(f"transferred profile written to {args.out}")
     if args.report:
         args.report.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,8 @@
     aggregate: mean             # across datasets: weighted mean, or median
     penalty_m: 5.0              # error recorded for a failed or diverged run
     timeout_s: 900              # per SLAM run
-    base_profile: base.yaml     # optional fixed parameters under the tuned ones
+    base_profile: base.yaml     # optional fixed parameters under the tuned ones (a profile in any
+                                # layout, a board.toml, a shipped profile name, or a mapping)
     datasets:
       - name: intel
         log: logs/intel.log.gz  # paths relative to this file
@@ -26,6 +27,7 @@ from typing import Any
 import yaml
 
 from ..errors import InputError
+from ..profiles import text as profile_text
 
 METRICS = ("chamfer_mean_m", "chamfer_median_m")
 AGGREGATES = ("mean", "median")
@@ -72,17 +74,6 @@ def _number(v: Any, where: str, positive: bool = False) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (positive and v <= 0):
         raise InputError(f"{where} must be a {'positive ' if positive else ''}finite number, got {v!r}")
     return float(v)
-
-
-def _flatten(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in doc.items():
-        name = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, name + "."))
-        else:
-            out[name] = v
-    return out
 
 
 def load_data(path: str | Path, check_files: bool = True) -> DataSpec:
@@ -143,14 +134,17 @@ def data_from_mapping(doc: Any, base: Path, source: str = "<data>", check_files:
     base_profile: dict[str, Any] = {}
     if doc.get("base_profile") is not None:
         bp = doc["base_profile"]
+        # any profile layout, a board file, or a shipped profile's name; keys are checked when the
+        # space is known (an external system's base profile holds its own keys)
         if isinstance(bp, str):
-            bp_path = (base / bp).resolve()
-            if not bp_path.is_file():
-                raise InputError(f"{source}: base profile {bp_path} not found")
-            bp = yaml.safe_load(bp_path.read_text(encoding="utf-8")) or {}
-        if not isinstance(bp, dict):
-            raise InputError(f"{source}: base_profile must be a mapping or a YAML file")
-        base_profile = _flatten(bp)
+            bp_path = base / bp
+            prof = profile_text.read_profile(bp_path if bp_path.exists() else bp, external_ok=True)
+        elif isinstance(bp, dict):
+            prof = profile_text.from_mapping({"schema": "external", "params": bp}, f"{source}: base_profile",
+                                             external_ok=True)
+        else:
+            raise InputError(f"{source}: base_profile must be a mapping or a profile file")
+        base_profile = dict(prof.params)
     spec = DataSpec(datasets, str(doc.get("sensor", "unknown")), metric, aggregate,
                     _number(doc.get("penalty_m", 5.0), f"{source}: penalty_m", positive=True),
                     _number(doc.get("timeout_s", 900.0), f"{source}: timeout_s", positive=True),

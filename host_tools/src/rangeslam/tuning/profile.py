@@ -1,14 +1,13 @@
-"""Writing the tuned profile: flat schema keys (what `rangeslam run --profile` reads) plus
-`sensor` and a `tuning` block of metadata that loaders ignore."""
+"""Writing the tuned profile through the one profile writer (rangeslam.profiles.text): the parameters,
+the sensor, and a `tuning` block of metadata."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from .. import __version__
+from ..profiles import text
 
 
 def _plain(v: Any) -> Any:
@@ -17,19 +16,17 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def write_profile(path: Path, params: dict[str, Any], sensor: str, metadata: dict[str, Any]) -> None:
-    """params are written as evaluated (ints stay ints, reals rounded to 6 significant digits only in
-    the metadata; a real on an F32 bound is nudged inside after float rounding); metadata goes
-    under `tuning`."""
-    from .runners import f32_inside_bounds  # the core must accept the file as written
+def write_profile(path: Path, params: dict[str, Any], sensor: str, metadata: dict[str, Any],
+                  external: bool = False) -> None:
+    """params are written as evaluated (ints stay ints; a real on an F32 bound is nudged inside after
+    float rounding, so the core accepts the file as written); metadata, rounded to 6 significant
+    digits, goes under `tuning`. external: the keys are another system's (not checked)."""
+    from .runners import f32_inside_bounds
 
-    doc: dict[str, Any] = {"sensor": sensor}
-    safe = f32_inside_bounds(params)
-    doc.update({k: safe[k] for k in sorted(safe)})
-    doc["tuning"] = {k: (_plain(v) if not isinstance(v, dict) else {a: _plain(b) for a, b in v.items()})
-                     for k, v in metadata.items()}
-    doc["tuning"]["tool"] = f"tune-profile {__version__}"
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    header = "# rangeslam parameter profile (schema keys) written by tune-profile; see docs/tuning.md\n"
-    path.write_text(header + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    meta = {k: (_plain(v) if not isinstance(v, dict) else {a: _plain(b) for a, b in v.items()})
+            for k, v in metadata.items()}
+    meta["tool"] = f"tune-profile {__version__}"
+    prof = text.TextProfile(params=params if external else f32_inside_bounds(params), sensor=sensor,
+                            metadata={"tuning": meta}, source=str(path), external=external)
+    text.write_profile(path, prof, header="rangeslam parameter profile written by tune-profile; "
+                                          "see docs/tuning.md")

@@ -29,6 +29,7 @@ import numpy as np
 import yaml
 
 from ..errors import InputError
+from ..profiles import text as profile_text
 from .data import Dataset, DataSpec
 from .space import SearchSpace
 
@@ -109,7 +110,8 @@ class SlamRunner:
     def _make_map(self, params: dict[str, Any], dataset: Dataset, seed: int, workdir: Path) -> str:
         """Writes workdir/map.yaml (+ .pgm); returns why it failed, or ''."""
         profile = workdir / "profile.yaml"
-        profile.write_text(yaml.safe_dump(f32_inside_bounds(params), sort_keys=True), encoding="utf-8")
+        profile_text.write_profile(profile, profile_text.TextProfile(params=f32_inside_bounds(params),
+                                                                     source=str(profile)))
         code, msg = self._call(["run", "--log", str(dataset.log), "--profile", str(profile),
                                 "--map-out", str(workdir / "map.pgm"), "--traj-out", str(workdir / "traj.txt"),
                                 "--seed", str(seed)], self.timeout_s)
