@@ -35,18 +35,10 @@ MAX_SCANS = 100
 DAEMON_ARGS = [f"--wait-profile-at={WAIT_AT}", "--wait-timeout-ms=120000", "--grace-ms=2000",
                f"--max-scans={MAX_SCANS}", "--status-every=0"]
 
-PROFILE_GOOD = """format: rangeslam-profile/1
-sensor: sim_lidar
-params:
-  submaps.resolution: 0.1
-  max_range: 3.0
-"""
+PROFILES = Path(__file__).resolve().parents[1] / "data" / "profiles"  # shared with the other HIL test
+PROFILE_GOOD = (PROFILES / "hil-coarse.yaml").read_text()
 PROFILE_WRONG_SENSOR = PROFILE_GOOD.replace("sim_lidar", "ld06")
-PROFILE_TOO_BIG = """format: rangeslam-profile/1
-sensor: sim_lidar
-params:
-  capacity.max_nodes: 900000
-"""
+PROFILE_TOO_BIG = (PROFILES / "hil-too-big.yaml").read_text()
 
 
 def say(msg: str) -> None:

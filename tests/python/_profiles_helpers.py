@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import queue
 import random
 import select
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -128,3 +130,42 @@ def wait_for(pred, timeout_s: float = 10.0, what: str = "condition"):
             return v
         time.sleep(0.02)
     raise AssertionError(f"timed out waiting for {what}")
+
+
+class Daemon:
+    """rangeslamd with its control port on a pty (state in tmp), its JSON reports collected."""
+
+    def __init__(self, tmp: Path, *args: str) -> None:
+        exe = tool_path("rangeslamd")
+        self.proc = subprocess.Popen([str(exe), "--control", "pty://", "--state-dir", str(tmp), *args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.events: queue.Queue[dict] = queue.Queue()
+        self.all: list[dict] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            if line.startswith("{"):
+                ev = json.loads(line)
+                self.all.append(ev)
+                self.events.put(ev)
+
+    def wait(self, name: str, timeout: float = 60.0) -> dict:
+        while True:
+            try:
+                ev = self.events.get(timeout=timeout)
+            except queue.Empty:
+                self.proc.kill()
+                raise AssertionError(f"rangeslamd sent no {name!r} event; stderr: {self.proc.stderr.read()}") from None
+            if ev["event"] == name:
+                return ev
+
+    def of(self, name: str) -> list[dict]:
+        return [e for e in self.all if e["event"] == name]
+
+    def finish(self, timeout: float = 120.0) -> None:
+        try:
+            self.proc.wait(timeout=timeout)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rangeslam.bench_algorithms import Row, read_pgm, table, wall_thickness_m
+from rangeslam.bench_algorithms import Row, table, wall_thickness_m
 from rangeslam.errors import InputError
+from rangeslam.mapserver import read_pgm
 from rangeslam.tuning.space import load_space
 
 
@@ -19,13 +20,16 @@ def write_pgm(path: Path, cells: np.ndarray, comment: bool = True) -> None:
 def test_read_pgm_round_trips_with_comment(tmp_path: Path) -> None:
     cells = np.arange(12, dtype=np.uint8).reshape(3, 4)
     write_pgm(tmp_path / "m.pgm", cells)
-    assert np.array_equal(read_pgm(tmp_path / "m.pgm"), cells)
+    img, maxval = read_pgm(tmp_path / "m.pgm")
+    assert maxval == 255 and np.array_equal(img, cells)
 
 
-def test_read_pgm_refuses_ascii(tmp_path: Path) -> None:
-    (tmp_path / "a.pgm").write_bytes(b"P2\n2 1\n255\n0 0\n")
-    with pytest.raises(InputError):
-        read_pgm(tmp_path / "a.pgm")
+def test_read_pgm_reads_ascii_and_refuses_other_images(tmp_path: Path) -> None:
+    (tmp_path / "a.pgm").write_bytes(b"P2\n2 1\n255\n0 7\n")
+    assert read_pgm(tmp_path / "a.pgm")[0].tolist() == [[0, 7]]
+    (tmp_path / "b.pgm").write_bytes(b"P6\n2 1\n255\n" + bytes(6))
+    with pytest.raises(InputError, match="not a PGM image"):
+        read_pgm(tmp_path / "b.pgm")
 
 
 def test_wall_thickness_of_a_two_cell_wall() -> None:

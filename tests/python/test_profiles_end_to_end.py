@@ -15,17 +15,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import queue
 import sqlite3
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from _profiles_helpers import PipeStream, start_serve, stop, tool_path, wait_for
+from _profiles_helpers import Daemon, PipeStream, start_serve, stop, tool_path, wait_for
+from rangeslam.mapserver import read_pgm
 from rangeslam.profiles import format as pformat
 from rangeslam.profiles import link
 from rangeslam.profiles import push as pushcli
@@ -112,47 +111,6 @@ def tail_capture(logs: dict[str, Path], tmp: Path) -> Path:
     return cap
 
 
-class Daemon:
-    """rangeslamd on a replay of the LD06 capture, its control port a pty, JSON reports collected."""
-
-    def __init__(self, state: Path, cap: Path) -> None:
-        self.proc = subprocess.Popen(
-            [str(tool_path("rangeslamd")), "--sensor", f"replay://{cap}?pace=0", "--control", "pty://",
-             "--state-dir", str(state), "--map-out", str(state / "map"), "--wait-profile-at", str(WAIT_AT),
-             "--wait-timeout-ms", "60000", "--status-every", "0"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.events: queue.Queue[dict] = queue.Queue()
-        self.all: list[dict] = []
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            if line.startswith("{"):
-                ev = json.loads(line)
-                self.all.append(ev)
-                self.events.put(ev)
-
-    def wait(self, name: str, timeout: float = 60.0) -> dict:
-        while True:
-            try:
-                ev = self.events.get(timeout=timeout)
-            except queue.Empty:
-                self.proc.kill()
-                raise AssertionError(f"rangeslamd sent no {name!r} event") from None
-            if ev["event"] == name:
-                return ev
-
-    def of(self, name: str) -> list[dict]:
-        return [e for e in self.all if e["event"] == name]
-
-    def finish(self) -> None:
-        try:
-            self.proc.wait(timeout=120)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-
-
 def check_device_runs_the_tuned_profile(tuned_params: dict, profile: Path, device: pformat.Profile) -> int:
     """Every parameter the tuner recommended is in the file with its value, and the device holds
     each parameter of the file as its float32 (u32 keys exactly). Returns how many were checked."""
@@ -167,29 +125,11 @@ def check_device_runs_the_tuned_profile(tuned_params: dict, profile: Path, devic
     return len(written)
 
 
-def read_pgm(path: Path) -> np.ndarray:
-    data = path.read_bytes()
-    tokens: list[bytes] = []
-    pos = 0
-    while len(tokens) < 4:
-        while data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.index(b"\n", pos) + 1
-            continue
-        end = pos
-        while not data[end:end + 1].isspace():
-            end += 1
-        tokens.append(data[pos:end])
-        pos = end
-    w, h = int(tokens[1]), int(tokens[2])
-    return np.frombuffer(data[pos + 1: pos + 1 + w * h], np.uint8).reshape(h, w)
-
-
 def push_and_read_back(tmp: Path, cap: Path, tuned: Path, capsys) -> tuple[Daemon, pformat.Profile, dict]:
     state = tmp / "robot"
     state.mkdir()
-    d = Daemon(state, cap)
+    d = Daemon(state, "--sensor", f"replay://{cap}?pace=0", "--map-out", str(state / "map"),
+               "--wait-profile-at", str(WAIT_AT), "--wait-timeout-ms", "60000", "--status-every", "0")
     try:
         pty = d.wait("control")["pty"]
         d.wait("waiting")
@@ -249,7 +189,7 @@ def test_tuned_profile_runs_on_the_device_and_maps_as_rangeslam_run(logs, tmp_pa
     after_log.write_text("".join(scans[WAIT_AT:]))
     _cli("run", "--log", str(after_log), "--profile", str(tuned), "--no-odom", "--map-out",
          str(tmp_path / "run" / "map.pgm"))
-    dev_map, run_map = read_pgm(Path(after["path"])), read_pgm(tmp_path / "run" / "map.pgm")
+    dev_map, run_map = read_pgm(Path(after["path"]))[0], read_pgm(tmp_path / "run" / "map.pgm")[0]
     # rs_run pads its raster by 10 cells, rangeslamd by 4: compare the device's window of rs_run's map
     pad_y, pad_x = ((np.array(run_map.shape) - np.array(dev_map.shape)) // 2).tolist()
     window = run_map[pad_y: pad_y + dev_map.shape[0], pad_x: pad_x + dev_map.shape[1]]

@@ -5,64 +5,16 @@ at a scan boundary, and the map built after the switch carries the new parameter
 from __future__ import annotations
 
 import json
-import queue
-import subprocess
-import threading
 from pathlib import Path
 
 import pytest
-from _profiles_helpers import tool_path
+from _profiles_helpers import Daemon
 from rangeslam.profiles import push as pushcli
 
-PROFILE_GOOD = """format: rangeslam-profile/1
-sensor: sim_lidar
-params:
-  submaps.resolution: 0.1
-  max_range: 3.0
-"""
+PROFILES = Path(__file__).resolve().parents[1] / "data" / "profiles"  # shared with the other HIL test
+PROFILE_GOOD = (PROFILES / "hil-coarse.yaml").read_text()
 PROFILE_WRONG_SENSOR = PROFILE_GOOD.replace("sim_lidar", "ld06")
-PROFILE_TOO_BIG = """format: rangeslam-profile/1
-sensor: sim_lidar
-params:
-  capacity.max_nodes: 900000
-"""
-
-
-class Daemon:
-    def __init__(self, tmp: Path, *args: str) -> None:
-        exe = tool_path("rangeslamd")
-        self.proc = subprocess.Popen([str(exe), "--control", "pty://", "--state-dir", str(tmp), *args],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.events: queue.Queue[dict] = queue.Queue()
-        self.all: list[dict] = []
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            if line.startswith("{"):
-                ev = json.loads(line)
-                self.all.append(ev)
-                self.events.put(ev)
-
-    def wait(self, name: str, timeout: float = 60.0) -> dict:
-        while True:
-            try:
-                ev = self.events.get(timeout=timeout)
-            except queue.Empty:
-                self.proc.kill()
-                raise AssertionError(f"rangeslamd sent no {name!r} event; stderr: {self.proc.stderr.read()}")
-            if ev["event"] == name:
-                return ev
-
-    def of(self, name: str) -> list[dict]:
-        return [e for e in self.all if e["event"] == name]
-
-    def finish(self, timeout: float = 120.0) -> None:
-        try:
-            self.proc.wait(timeout=timeout)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
+PROFILE_TOO_BIG = (PROFILES / "hil-too-big.yaml").read_text()
 
 
 def push(pty: str, path: Path, *extra: str) -> int:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from . import mapserver
 from .errors import InputError, RangeslamError
 from .native import shared_data
 from .profiles.keys import ALGORITHMS
@@ -91,8 +92,8 @@ def growth_datasets(out: Path) -> tuple[list[tuple[str, Path, Path, float, int, 
                 continue
         meta = json.loads((sim_dir / "meta.json").read_text())
         area = float(meta["world_info"]["floor_area_m2"])
-        res = map_resolution(sim_dir / "gt_walls.yaml")
-        cells = read_pgm(sim_dir / "gt_walls.pgm")
+        res = mapserver.read_yaml(sim_dir / "gt_walls.yaml").resolution
+        cells, _ = mapserver.read_pgm(sim_dir / "gt_walls.pgm")
         found.append((name, sim_dir / "log.carmen", sim_dir / "gt_walls.yaml", area, int(meta["scans"]),
                       res * max(cells.shape)))
     return found, notes
@@ -146,28 +147,6 @@ class Row:
     error: str | None = None
 
 
-def read_pgm(path: Path) -> np.ndarray:
-    """A binary (P5) 8-bit PGM as a 2D array."""
-    data = path.read_bytes()
-    parts: list[bytes] = []
-    pos = 0
-    while len(parts) < 4:
-        while data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.index(b"\n", pos) + 1
-            continue
-        end = pos
-        while not data[end:end + 1].isspace():
-            end += 1
-        parts.append(data[pos:end])
-        pos = end
-    if parts[0] != b"P5" or int(parts[3]) > 255:
-        raise InputError(f"{path}: not an 8-bit binary PGM")
-    w, h = int(parts[1]), int(parts[2])
-    return np.frombuffer(data[pos + 1:pos + 1 + w * h], dtype=np.uint8).reshape(h, w)
-
-
 def wall_thickness_m(cells: np.ndarray, resolution_m: float) -> float | None:
     """Mean thickness of the occupied structure: 2 x area / perimeter (a thin wall of length L and
     thickness t has area tL and perimeter about 2L). Sharper maps give thinner walls."""
@@ -178,13 +157,6 @@ def wall_thickness_m(cells: np.ndarray, resolution_m: float) -> float | None:
     p = np.pad(occ, 1)
     perimeter = int((p[1:, :] != p[:-1, :]).sum() + (p[:, 1:] != p[:, :-1]).sum())
     return 2.0 * area * resolution_m / perimeter
-
-
-def map_resolution(yaml_path: Path) -> float:
-    for line in yaml_path.read_text().splitlines():
-        if line.strip().startswith("resolution:"):
-            return float(line.split(":", 1)[1])
-    raise InputError(f"{yaml_path}: no resolution")
 
 
 def cli(*args: str) -> None:
@@ -245,7 +217,8 @@ def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: di
                 e = Path(tmp) / "map.json"
                 cli("eval", "--map", str(pgm.with_suffix(".yaml")), "--gt", str(gt), "--json", str(e))
                 row.chamfer_mean_m = json.loads(e.read_text())["chamfer_mean_m"]
-        row.wall_thickness_m = wall_thickness_m(read_pgm(pgm), map_resolution(pgm.with_suffix(".yaml")))
+        row.wall_thickness_m = wall_thickness_m(mapserver.read_pgm(pgm)[0],
+                                                mapserver.read_yaml(pgm.with_suffix(".yaml")).resolution)
     except (RangeslamError, OSError, KeyError, ValueError) as exc:
         row.error = str(exc)[-300:]
     return row

@@ -20,6 +20,7 @@ import numpy as np
 
 from .carmen import read_carmen
 from .errors import InputError
+from .evaluation.transform import wrap_angle
 
 
 @dataclass
@@ -140,12 +141,8 @@ def apply_se2(theta: float, t: np.ndarray, poses: np.ndarray) -> np.ndarray:
     out = poses.copy()
     out[:, 0] = c * poses[:, 0] - s * poses[:, 1] + t[0]
     out[:, 1] = s * poses[:, 0] + c * poses[:, 1] + t[1]
-    out[:, 2] = _wrap(poses[:, 2] + theta)
+    out[:, 2] = wrap_angle(poses[:, 2] + theta)
     return out
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def ate_se2(est: np.ndarray, ref: np.ndarray) -> dict[str, Any]:
@@ -160,7 +157,7 @@ def ate_se2(est: np.ndarray, ref: np.ndarray) -> dict[str, Any]:
     theta, t = fit_se2(e[:, :2], r[:, :2])
     aligned = apply_se2(theta, t, e)
     d = np.hypot(aligned[:, 0] - r[:, 0], aligned[:, 1] - r[:, 1])
-    dth = _wrap(aligned[:, 2] - r[:, 2])
+    dth = wrap_angle(aligned[:, 2] - r[:, 2])
     return {
         "n": int(ok.sum()),
         "rmse_m": float(np.sqrt(np.mean(d**2))),
@@ -176,7 +173,7 @@ def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a_k^-1 b_k for rows of K x 3 arrays."""
     c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
     dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, _wrap(b[:, 2] - a[:, 2])], axis=1)
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[:, 2] - a[:, 2])], axis=1)
 
 
 def relation_pairs(ref: np.ndarray, spacing_m: float | None) -> np.ndarray:
@@ -207,7 +204,7 @@ def relation_errors(est: np.ndarray, ref: np.ndarray, pairs: np.ndarray) -> dict
     c, s = np.cos(measured[:, 2]), np.sin(measured[:, 2])
     ex = measured[:, 0] + c * inv[:, 0] - s * inv[:, 1]
     ey = measured[:, 1] + s * inv[:, 0] + c * inv[:, 1]
-    eth = _wrap(measured[:, 2] + inv[:, 2])
+    eth = wrap_angle(measured[:, 2] + inv[:, 2])
     trans = np.hypot(ex, ey)
     rot = np.degrees(np.abs(eth))
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def wrap_angle(theta_rad: float) -> float:
+def wrap_angle(theta_rad: float | np.ndarray) -> float | np.ndarray:
     """Angle wrapped to [-pi, pi)."""
     return (theta_rad + math.pi) % (2.0 * math.pi) - math.pi
 

@@ -63,29 +63,37 @@ def main_push(argv: list[str] | None = None) -> int:
                     help="push a profile with no parameters (the board's defaults)")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     args = ap.parse_args(argv)
+    return _guarded("push-profile", lambda: _push(args))
+
+
+def _guarded(prog: str, body) -> int:
+    """Runs a command's body: 3 for a device's refusal, 1 for any other error, else body's code."""
     try:
-        doc = text.read_profile(args.profile)
-        if not doc.params and not args.allow_empty:
-            raise RangeslamError(f"{doc.source} holds no parameters; pushing it would run the board's "
-                                 "defaults (pass --allow-empty if that is what you want)")
-        prof = doc.device_profile()
-        if args.seq is not None:
-            prof.seq = args.seq
-        ch, client = _client(args)
-        try:
-            seq, stored = push(client, prof, verify=args.verify)
-            info = client.info()
-        finally:
-            ch.close()
+        return body()
     except NackError as exc:
-        print(f"push-profile: {exc}", file=sys.stderr)
+        print(f"{prog}: {exc}", file=sys.stderr)
         return 3
     except RangeslamError as exc:
-        print(f"push-profile: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1
+
+
+def _push(args: argparse.Namespace) -> int:
+    doc = text.read_profile(args.profile)
+    if not doc.params and not args.allow_empty:
+        raise RangeslamError(f"{doc.source} holds no parameters; pushing it would run the board's "
+                             "defaults (pass --allow-empty if that is what you want)")
+    prof = doc.device_profile()
+    if args.seq is not None:
+        prof.seq = args.seq
+    ch, client = _client(args)
+    try:
+        seq, stored = push(client, prof, verify=args.verify)
+        info = client.info()
+    finally:
+        ch.close()
     result = {"sequence": seq, "stored": stored, "parameters": len(prof.params), "running_seq": info.running_seq,
-              "resends": client.resends,
-              "verified": bool(args.verify)}
+              "resends": client.resends, "verified": bool(args.verify)}
     if args.json:
         print(json.dumps(result))
     else:
@@ -95,7 +103,6 @@ def main_push(argv: list[str] | None = None) -> int:
               f"device reports sequence {info.running_seq}{checked}")
     return 0
 
-
 def main_get(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="get-profile", description="Read the profile a device runs.",
                                  epilog=GET_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -103,20 +110,17 @@ def main_get(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", help="write the YAML here instead of stdout")
     ap.add_argument("--info", action="store_true", help="also print the device's INFO on stderr")
     args = ap.parse_args(argv)
+    return _guarded("get-profile", lambda: _get(args))
+
+
+def _get(args: argparse.Namespace) -> int:
+    ch, client = _client(args)
     try:
-        ch, client = _client(args)
-        try:
-            info = client.info()
-            blob = client.get_profile()
-        finally:
-            ch.close()
-        prof = pformat.decode(blob, expected_sensor=info.sensor_id)
-    except NackError as exc:
-        print(f"get-profile: {exc}", file=sys.stderr)
-        return 3
-    except RangeslamError as exc:
-        print(f"get-profile: error: {exc}", file=sys.stderr)
-        return 1
+        info = client.info()
+        blob = client.get_profile()
+    finally:
+        ch.close()
+    prof = pformat.decode(blob, expected_sensor=info.sensor_id)
     out = text.dump(text.from_device(prof))
     if args.info:
         print(f"sensor {pformat.sensor_name(info.sensor_id)}, sequence {info.running_seq} ({info.source}), "

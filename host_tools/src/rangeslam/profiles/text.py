@@ -276,6 +276,15 @@ def from_device(prof: pformat.Profile) -> TextProfile:
                        source="device")
 
 
-def format_value(value: float) -> str:
-    """A value as the native tools' --set reads it (integers without a fraction)."""
-    return str(int(value)) if float(value).is_integer() else repr(float(value))
+def format_value(value: Any) -> str:
+    """A parameter as configuration text (rs_run --set, Lua/YAML templates): booleans as true/false,
+    integers as integers, reals with the shortest digits that read back to the same double."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise InputError(f"cannot render the non-finite value {value!r}")
+        return repr(float(value))
+    return str(value)

@@ -12,13 +12,12 @@ Cell (row i, col j) covers x in origin_x + [j, j+1) * resolution and y in origin
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from .. import mapserver
 from ..errors import InputError
 
 OCCUPIED = 100
@@ -99,47 +98,14 @@ class OccupancyMap:
         return OccupancyMap(self.grid.copy(), self.resolution, self.origin)
 
 
-# --- reading ---------------------------------------------------------------------------------------
-
-_REQUIRED_KEYS = ("image", "resolution", "origin")
-
+# --- reading and writing (the files are rangeslam.mapserver's) -----------------------------------
 
 def load_map(yaml_path: str | Path) -> OccupancyMap:
     """Reads a map_server YAML and its image (PGM P2/P5, or PNG); raises InputError with the reason."""
-    path = Path(yaml_path)
-    if not path.is_file():
-        raise InputError(f"map file not found: {path}")
-    try:
-        meta = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a valid YAML file ({exc})") from exc
-    if not isinstance(meta, dict):
-        raise InputError(f"{path}: expected a YAML mapping with keys {', '.join(_REQUIRED_KEYS)}")
-    missing = [k for k in _REQUIRED_KEYS if k not in meta]
-    if missing:
-        raise InputError(f"{path}: missing key(s) {', '.join(missing)} (map_server YAML needs "
-                         f"{', '.join(_REQUIRED_KEYS)})")
-    try:
-        resolution = float(meta["resolution"])
-        origin = [float(v) for v in meta["origin"]]
-        negate = int(meta.get("negate", 0))
-        occ_th = float(meta.get("occupied_thresh", 0.65))
-        free_th = float(meta.get("free_thresh", 0.196))
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{path}: bad value in map YAML ({exc})") from exc
-    if len(origin) not in (2, 3):
-        raise InputError(f"{path}: origin must be [x, y, yaw], got {meta['origin']}")
-    if not resolution > 0:
-        raise InputError(f"{path}: resolution must be positive, got {resolution}")
-    mode = str(meta.get("mode", "trinary"))
-    if mode not in ("trinary", "scale", "raw"):
-        raise InputError(f"{path}: unknown mode '{mode}' (trinary, scale or raw)")
-    image_path = Path(str(meta["image"]))
-    if not image_path.is_absolute():
-        image_path = path.parent / image_path
-    pixels = read_image(image_path)
-    grid = _pixels_to_grid(pixels, negate, occ_th, free_th, mode)
-    return OccupancyMap(np.flipud(grid).copy(), resolution, tuple(origin))  # type: ignore[arg-type]
+    meta = mapserver.read_yaml(yaml_path)
+    pixels = read_image(meta.image)
+    grid = _pixels_to_grid(pixels, int(meta.negate), meta.occupied_thresh, meta.free_thresh, meta.mode)
+    return OccupancyMap(np.flipud(grid).copy(), meta.resolution, meta.origin)
 
 
 def _pixels_to_grid(pixels: np.ndarray, negate: int, occ_th: float, free_th: float, mode: str) -> np.ndarray:
@@ -158,57 +124,10 @@ def _pixels_to_grid(pixels: np.ndarray, negate: int, occ_th: float, free_th: flo
 
 
 def read_image(path: Path) -> np.ndarray:
-    """Greyscale image as uint8 (rows top to bottom): PGM (P2/P5, 8 or 16 bit) natively, else via matplotlib."""
-    if not path.is_file():
-        raise InputError(f"map image not found: {path}")
-    data = path.read_bytes()
-    if data[:2] in (b"P5", b"P2"):
-        return _parse_pgm(data, path)
-    try:
-        import matplotlib.image as mpimg
-
-        img = np.asarray(mpimg.imread(str(path)))
-    except Exception as exc:  # matplotlib raises many types for unreadable images
-        raise InputError(f"{path}: cannot read map image ({exc})") from exc
-    if img.ndim == 3:
-        img = img[..., :3].mean(axis=2)
-    if img.dtype != np.uint8:
-        img = np.rint(np.clip(img, 0.0, 1.0) * 255.0)
-    return img.astype(np.uint8)
-
-
-_PGM_TOKEN = re.compile(rb"(?:\s|#[^\n]*\n)*(\S+)")
-
-
-def _parse_pgm(data: bytes, path: Path) -> np.ndarray:
-    pos = 2
-    fields = []
-    for _ in range(3):
-        m = _PGM_TOKEN.match(data, pos)
-        if not m:
-            raise InputError(f"{path}: truncated PGM header")
-        fields.append(m.group(1))
-        pos = m.end()
-    try:
-        width, height, maxval = (int(f) for f in fields)
-    except ValueError as exc:
-        raise InputError(f"{path}: bad PGM header {fields}") from exc
-    if width <= 0 or height <= 0 or not 0 < maxval < 65536:
-        raise InputError(f"{path}: bad PGM size {width}x{height} maxval {maxval}")
-    if data[:2] == b"P2":
-        values = np.array(data[pos:].split(), dtype=np.int64)
-        if values.size < width * height:
-            raise InputError(f"{path}: PGM has {values.size} values, needs {width * height}")
-        img = values[: width * height].reshape(height, width)
-    else:
-        pos += 1  # the single whitespace byte after maxval
-        dtype = np.dtype(">u2") if maxval > 255 else np.dtype(np.uint8)
-        need = width * height * dtype.itemsize
-        if len(data) - pos < need:
-            raise InputError(f"{path}: PGM data truncated ({len(data) - pos} of {need} bytes)")
-        img = np.frombuffer(data, dtype=dtype, count=width * height, offset=pos).reshape(height, width)
-    if maxval != 255:
-        img = np.rint(img.astype(np.float64) * (255.0 / maxval))
+    """Greyscale image as uint8 (rows top to bottom), 16-bit and odd maxvals scaled to 0..255."""
+    img, top = mapserver.read_image(path)
+    if top != 255:
+        img = np.rint(img.astype(np.float64) * (255.0 / top))
     return img.astype(np.uint8)
 
 
@@ -232,17 +151,5 @@ def save_map(m: OccupancyMap, path: str | Path, *, comment: str = "rangeslam") -
     stem = path.with_suffix("") if path.suffix in (".pgm", ".yaml", ".yml") else path
     pgm_path = stem.with_name(stem.name + ".pgm")
     yaml_path = stem.with_name(stem.name + ".yaml")
-    pgm_path.parent.mkdir(parents=True, exist_ok=True)
-    pixels = map_to_pixels(m)
-    header = f"P5\n# {comment} {m.resolution:.6f} m/pix\n{m.width} {m.height}\n255\n".encode()
-    pgm_path.write_bytes(header + pixels.tobytes())
-    ox, oy, yaw = m.origin
-    yaml_path.write_text(
-        f"image: {pgm_path.name}\n"
-        f"resolution: {m.resolution:.6f}\n"
-        f"origin: [{ox:.6f}, {oy:.6f}, {yaw:.6f}]\n"
-        "negate: 0\n"
-        "occupied_thresh: 0.65\n"
-        "free_thresh: 0.196\n"
-    )
-    return yaml_path
+    mapserver.write_pgm(pgm_path, map_to_pixels(m), comment=f"{comment} {m.resolution:.6f} m/pix")
+    return mapserver.write_yaml(yaml_path, pgm_path.name, m.resolution, m.origin)

@@ -30,6 +30,7 @@ import yaml
 
 from ..errors import InputError
 from ..profiles import text as profile_text
+from ..profiles.text import format_value
 from .data import Dataset, DataSpec
 from .space import SearchSpace
 
@@ -175,20 +176,6 @@ def f32_inside_bounds(params: dict[str, Any]) -> dict[str, Any]:
         if float(f) != float(np.float32(v)):
             out[name] = float(f)
     return out
-
-
-def format_value(v: Any) -> str:
-    """A parameter as configuration text: Lua/YAML booleans, integers as integers, reals with the
-    shortest round-trip digits."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise InputError(f"cannot render the non-finite value {v!r}")
-        return repr(v)
-    return str(v)
 
 
 def template_fields(text: str) -> list[str]:
