@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
+from cobs import cobs
+
 from ..errors import RangeslamError
 from . import format as pformat
 
@@ -69,48 +71,8 @@ class NackError(RangeslamError):
 
 # ---- COBS + CRC-32 frames -------------------------------------------------------------------
 
-def cobs_encode(data: bytes) -> bytes:
-    out = bytearray([0])
-    code_at, code = 0, 1
-    for i, b in enumerate(data):
-        if b == 0:
-            out[code_at] = code
-            code_at, code = len(out), 1
-            out.append(0)
-            continue
-        out.append(b)
-        code += 1
-        if code == 0xFF:
-            out[code_at] = code
-            code = 1
-            if i + 1 == len(data):
-                return bytes(out)
-            code_at = len(out)
-            out.append(0)
-    out[code_at] = code
-    return bytes(out)
-
-
-def cobs_decode(data: bytes) -> bytes:
-    out = bytearray()
-    i = 0
-    while i < len(data):
-        code = data[i]
-        i += 1
-        if code == 0 or i + code - 1 > len(data):
-            raise ValueError("bad COBS block")
-        block = data[i: i + code - 1]
-        if 0 in block:
-            raise ValueError("zero inside a COBS block")
-        out += block
-        i += code - 1
-        if code != 0xFF and i < len(data):
-            out.append(0)
-    return bytes(out)
-
-
 def frame(msg: bytes) -> bytes:
-    return cobs_encode(msg + struct.pack("<I", zlib.crc32(msg))) + b"\x00"
+    return cobs.encode(msg + struct.pack("<I", zlib.crc32(msg))) + b"\x00"
 
 
 class Deframer:
@@ -129,12 +91,12 @@ class Deframer:
                 continue
             if self.buf:
                 try:
-                    raw = cobs_decode(bytes(self.buf))
+                    raw = cobs.decode(bytes(self.buf))
                     if len(raw) >= 6 and zlib.crc32(raw[:-4]) == struct.unpack("<I", raw[-4:])[0]:
                         msgs.append(raw[:-4])
                     else:
                         self.bad_frames += 1
-                except ValueError:
+                except cobs.DecodeError:
                     self.bad_frames += 1
             self.buf.clear()
         return msgs
