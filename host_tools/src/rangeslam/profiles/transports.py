@@ -16,7 +16,6 @@ import time
 from urllib.parse import parse_qs, urlsplit
 
 from ..errors import InputError
-from .isotp import IsoTp, IsoTpError
 from .link import Channel, Deframer, LinkError, StreamChannel, frame
 
 
@@ -28,22 +27,33 @@ def _int(q: dict[str, list[str]], key: str, default: int) -> int:
 
 
 class CanChannel:
-    """Messages as ISO-TP PDUs on a python-can bus."""
+    """Messages as ISO-TP PDUs (can-isotp) on a python-can bus: normal addressing, frames padded to 8
+    bytes with 0xCC and no flow-control limits, as drivers/src/link/isotp.c expects and answers."""
 
     def __init__(self, bus, tx_id: int, rx_id: int) -> None:
+        import isotp
+
+        mode = isotp.AddressingMode.Normal_29bits if max(tx_id, rx_id) > 0x7FF else isotp.AddressingMode.Normal_11bits
         self.bus = bus
-        self.tp = IsoTp(bus, tx_id, rx_id)
+        self.stack = isotp.CanStack(bus, address=isotp.Address(mode, txid=tx_id, rxid=rx_id),
+                                    params={"tx_padding": 0xCC, "tx_data_min_length": 8, "blocksize": 0,
+                                            "stmin": 0, "blocking_send": True})
+        self.stack.start()
 
     def send(self, msg: bytes) -> None:
+        import isotp
+
         try:
-            self.tp.send(msg)
-        except IsoTpError as exc:
-            raise LinkError(f"CAN: {exc}") from None
+            self.stack.send(msg, send_timeout=2.0)
+        except (isotp.BlockingSendFailure, ValueError) as exc:
+            raise LinkError(f"CAN: ISO-TP send failed: {exc}") from None
 
     def recv(self, timeout_s: float) -> bytes | None:
-        return self.tp.recv(timeout_s)
+        data = self.stack.recv(block=True, timeout=timeout_s)
+        return None if data is None else bytes(data)
 
     def close(self) -> None:
+        self.stack.stop()
         self.bus.shutdown()
 
 
