@@ -149,3 +149,34 @@ def test_rangeslam_profiles_lists_profiles_and_spaces() -> None:
     assert re.search(r"^  radish-sick-lms +sensor sick-lms-radish, 13 parameters: ", out, re.MULTILINE)
     for space in ("paper5", "graph12", "hector", "rbpf"):
         assert re.search(rf"^  {space} +\S", out, re.MULTILINE), space
+
+
+def _imports(path: Path) -> set[str]:
+    """The rangeslam modules a file imports, as dotted names relative to the package."""
+    import ast
+
+    pkg = path.relative_to(ROOT / "host_tools/src").with_suffix("").parts[:-1]
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            base = list(pkg[: len(pkg) - node.level + 1]) if node.level else []
+            mod = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            out.add(mod)
+            out.update(f"{mod}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+    return {m for m in out if m.startswith("rangeslam")}
+
+
+def test_profiles_never_imports_tuning_and_only_profiles_reads_profiles() -> None:
+    src = ROOT / "host_tools/src/rangeslam"
+    for path in (src / "profiles").glob("*.py"):
+        upward = {m for m in _imports(path) if m.startswith(("rangeslam.tuning", "rangeslam.commands"))}
+        assert not upward, f"{path.name} imports {upward}"
+    # nothing parses config.c, and no second key table or front-end table is kept in Python
+    for path in src.rglob("*.py"):
+        body = path.read_text(encoding="utf-8")
+        assert "config.c\"" not in body and "'config.c'" not in body, path
+        assert not re.search(r"^ALGORITHMS\s*=", body, re.MULTILINE) or path.name == "keys.py", path
+    assert not (src / "tuning" / "_schema_keys.py").exists() and not (src / "parameters.py").exists()
+    assert "rangeslam.profiles.schema" in _imports(src / "tuning" / "schema.py")  # the tuner's view of the mirror
