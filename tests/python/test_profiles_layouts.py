@@ -180,3 +180,18 @@ def test_profiles_never_imports_tuning_and_only_profiles_reads_profiles() -> Non
         assert not re.search(r"^ALGORITHMS\s*=", body, re.MULTILINE) or path.name == "keys.py", path
     assert not (src / "tuning" / "_schema_keys.py").exists() and not (src / "parameters.py").exists()
     assert "rangeslam.profiles.schema" in _imports(src / "tuning" / "schema.py")  # the tuner's view of the mirror
+
+
+def test_a_data_files_base_profile_is_read_by_the_one_reader(tmp_path: Path) -> None:
+    from rangeslam.tuning.data import data_from_mapping
+
+    (tmp_path / "a.log").write_text("")
+    (tmp_path / "a.yaml").write_text("")
+    tuned = tmp_path / "tuned.yaml"
+    tuned.write_text("sensor: sim_lidar\nmax_range: 7.25\ntuning: {budget: 4}\n")  # tune-profile's old layout
+    doc = {"sensor": "sim_lidar", "datasets": [{"log": "a.log", "gt": "a.yaml"}]}
+    for bp, want in [("tuned.yaml", {"max_range": 7.25}),
+                     (str(ROOT / "boards/host_sim/board.toml"), text.load_parameters(ROOT / "boards/host_sim/board.toml")),
+                     ("itof-80deg", text.load_parameters("itof-80deg")),
+                     ({"sensor": "x", "parameters": {"submaps": {"num_range_data": 12}}}, {"submaps.num_range_data": 12})]:
+        assert data_from_mapping({**doc, "base_profile": bp}, tmp_path).base_profile == want, bp

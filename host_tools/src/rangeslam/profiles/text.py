@@ -120,9 +120,11 @@ def normalise(params: Mapping[str, Any], origin: str = "profile") -> dict[str, f
     return {k: check_param(k, v, origin) for k, v in flatten(params).items()}
 
 
-def from_mapping(doc: Any, origin: str = "profile", *, external_ok: bool = False) -> TextProfile:
+def from_mapping(doc: Any, origin: str = "profile", *, external_ok: bool = False,
+                 check_keys: bool = True) -> TextProfile:
     """A TextProfile from any layout (see the module doc). external_ok keeps the keys of a
-    `schema: external` profile unchecked instead of refusing it."""
+    `schema: external` profile unchecked instead of refusing it; check_keys=False leaves every key
+    and value as written (for a caller that checks them against its own schema)."""
     if doc is None:
         doc = {}
     if not isinstance(doc, Mapping):
@@ -147,7 +149,7 @@ def from_mapping(doc: Any, origin: str = "profile", *, external_ok: bool = False
     if twice:
         raise InputError(f"{origin}: {', '.join(twice)} given both at top level and in the parameters section")
     raw.update(top)
-    params = dict(raw) if external else {k: check_param(k, v, origin) for k, v in raw.items()}
+    params = dict(raw) if external or not check_keys else {k: check_param(k, v, origin) for k, v in raw.items()}
     seq = doc.get("sequence")
     if seq is not None and (isinstance(seq, bool) or not isinstance(seq, int)):
         raise InputError(f"{origin}: 'sequence' must be an integer")
@@ -160,9 +162,9 @@ def from_mapping(doc: Any, origin: str = "profile", *, external_ok: bool = False
                        external=external)
 
 
-def _from_board(data: Mapping[str, Any], origin: str) -> TextProfile:
+def _from_board(data: Mapping[str, Any], origin: str, check_keys: bool = True) -> TextProfile:
     sensor = data.get("sensor", {}).get("id") if isinstance(data.get("sensor"), Mapping) else None
-    prof = from_mapping({"sensor": sensor, "params": data.get("profile", {})}, origin)
+    prof = from_mapping({"sensor": sensor, "params": data.get("profile", {})}, origin, check_keys=check_keys)
     prof.metadata = {"name": data.get("board", {}).get("name", Path(origin).parent.name)}
     return prof
 
@@ -182,22 +184,23 @@ def resolve(path: str | Path) -> Path:
     return p
 
 
-def read_profile(path: str | Path, *, external_ok: bool = False) -> TextProfile:
-    """Reads a profile file (YAML in any layout, or a board.toml's [profile]), or a shipped one by name."""
+def read_profile(path: str | Path, *, external_ok: bool = False, check_keys: bool = True) -> TextProfile:
+    """Reads a profile file (YAML in any layout, or a board.toml's [profile]), or a shipped one by
+    name; external_ok and check_keys as for from_mapping."""
     p = resolve(path)
     text = p.read_text(encoding="utf-8")
     if p.suffix == ".toml":
         import tomllib  # Python 3.11+; only board files need it
 
         try:
-            return _from_board(tomllib.loads(text), str(p))
+            return _from_board(tomllib.loads(text), str(p), check_keys)
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"{p}: not valid TOML: {exc}") from None
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise InputError(f"{p}: not valid YAML: {exc}") from None
-    return from_mapping(doc, str(p), external_ok=external_ok)
+    return from_mapping(doc, str(p), external_ok=external_ok, check_keys=check_keys)
 
 
 def load_parameters(path: str | Path) -> dict[str, float | int]:

@@ -134,14 +134,14 @@ def data_from_mapping(doc: Any, base: Path, source: str = "<data>", check_files:
     base_profile: dict[str, Any] = {}
     if doc.get("base_profile") is not None:
         bp = doc["base_profile"]
-        # any profile layout, a board file, or a shipped profile's name; keys are checked when the
-        # space is known (an external system's base profile holds its own keys)
+        # any profile layout, a board file, or a shipped profile's name; the keys are checked by the
+        # study, which knows whether they are the core's or an external system's
         if isinstance(bp, str):
             bp_path = base / bp
-            prof = profile_text.read_profile(bp_path if bp_path.exists() else bp, external_ok=True)
+            prof = profile_text.read_profile(bp_path if bp_path.exists() else bp, external_ok=True,
+                                             check_keys=False)
         elif isinstance(bp, dict):
-            prof = profile_text.from_mapping({"schema": "external", "params": bp}, f"{source}: base_profile",
-                                             external_ok=True)
+            prof = profile_text.from_mapping(bp, f"{source}: base_profile", external_ok=True, check_keys=False)
         else:
             raise InputError(f"{source}: base_profile must be a mapping or a profile file")
         base_profile = dict(prof.params)

@@ -11,6 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..errors import InputError
+from ..profiles.keys import nearest
 from .data import DataSpec
 from .engine import EngineOptions, Observation, Optimizer
 from .runners import Evaluation, Runner, evaluate, worker_id
@@ -76,7 +77,8 @@ class Study:
         bad = [] if self.space.external else [k for k in self.data.base_profile
                                               if k not in schema and k not in ("sensor",)]
         if bad:
-            raise InputError(f"{self.data.source}: base_profile: unknown parameter(s) {', '.join(bad)}")
+            raise InputError(f"{self.data.source}: base_profile: unknown parameter(s) "
+                             + ", ".join(f"{k} (nearest valid key: {nearest(k)})" for k in bad))
         ident = {"space": self.space.digest(), "data": self.data.digest(), "seed": self.seed}
         n_rows = len(store.rows())
         if n_rows and not self.resume:
