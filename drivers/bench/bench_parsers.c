@@ -67,7 +67,7 @@ int main(void)
     for (int i = 0; i < 720; i++) {
         ranges[i] = room(i * RS_PI / 360.0);
     }
-    rs_scan_t scan = {0, 720, (float)-RS_PI, (float)(RS_PI / 360.0), ranges, NULL, NULL};
+    rs_scan_t scan = {0, 720, (float)-RS_PI, (float)(RS_PI / 360.0), ranges, NULL, NULL, 0.0f};
     printf("%-16s %12s %14s %12s %10s %10s\n", "parser", "MB/s", "sensor kB/s", "x sensor", "x memcpy", "target");
     int all_ok = 1;
     for (uint32_t s = 0; rs_sensors[s]; s++) {

@@ -22,7 +22,7 @@ static const rs_config_key_t k_keys[] = {
     F32(10, "min_range", filter.min_range_m, 0.0, 100.0, 0.02, "beams closer than this are dropped (m)"),
     F32(11, "max_range", filter.max_range_m, 0.05, 200.0, 30.0, "beams farther than this are dropped (m)"),
     F32(12, "voxel_filter_size", filter.voxel_filter_size_m, 0.0, 1.0, 0.025, "voxel edge for the scan point filter, 0 = off (m)"),
-    F32(13, "filter.min_amplitude", filter.min_amplitude_lsb, 0.0, 65535.0, 0.0, "beams with lower amplitude are dropped, 0 = off"),
+    F32(13, "filter.min_amplitude", filter.min_amplitude, 0.0, 65535.0, 0.0, "beams with lower amplitude are dropped, in the scan's own amplitude units, 0 = off"),
     F32(14, "filter.flying_pixel_max_jump", filter.flying_pixel_max_jump_m, 0.0, 10.0, 0.0, "mixed-pixel rejection: max range step to both neighbours, 0 = off (m)"),
     F32(20, "motion_filter.max_time_seconds", motion_filter.max_time_s, 0.0, 3600.0, 5.0, "a scan is kept at least this often (s)"),
     F32(21, "motion_filter.max_distance_meters", motion_filter.max_distance_m, 0.0, 10.0, 0.2, "or after this much travel (m)"),

@@ -691,4 +691,6 @@ void rs_graph_fill_stats(const rs_graph_t *g, rs_slam_stats_t *s)
     s->optimizations = g->optimizations;
     s->loop_closures_skipped = g->loop_skipped_capacity;
     s->points_outside_submap = g->points_outside;
+    s->stored_points = g->points_used;
+    s->constraints = g->num_edges;
 }

@@ -20,10 +20,16 @@ rs_status_t rs_range_filter_init(rs_range_filter_t *f, const rs_range_filter_con
     return RS_OK;
 }
 
+/* NaN for every "no return" encoding except the declared maximum (counted apart by the caller). */
 static float beam_range(const rs_scan_t *scan, uint32_t i)
 {
     float r = scan->range_m[i];
     return (isfinite(r) && r > 0.0f) ? r : NAN;
+}
+
+static int is_no_return(const rs_scan_t *scan, float r)
+{
+    return isnan(r) || (scan->max_range_m > 0.0f && r >= scan->max_range_m);
 }
 
 /* A mixed pixel sits between a near and a far surface: far from both neighbours, or in the
@@ -34,7 +40,7 @@ static int is_flying_pixel(const rs_scan_t *scan, uint32_t i, float jump)
         return 0;
     }
     float a = beam_range(scan, i - 1), r = beam_range(scan, i), b = beam_range(scan, i + 1);
-    if (isnan(a) || isnan(b)) {
+    if (is_no_return(scan, a) || is_no_return(scan, b)) {
         return 0;
     }
     float da = fabsf(r - a), db = fabsf(r - b);
@@ -60,12 +66,15 @@ rs_status_t rs_range_filter_apply(rs_range_filter_t *f, const rs_scan_t *scan,
             counts->invalid++;
             continue;
         }
+        if (scan->max_range_m > 0.0f && r >= scan->max_range_m) {
+            counts->no_return++;
+            continue;
+        }
         if (r < c->min_range_m || r > c->max_range_m) {
             counts->out_of_range++;
             continue;
         }
-        if (c->min_amplitude_lsb > 0.0f && scan->amplitude_lsb != NULL &&
-            (float)scan->amplitude_lsb[i] < c->min_amplitude_lsb) {
+        if (c->min_amplitude > 0.0f && scan->amplitude != NULL && !(scan->amplitude[i] >= c->min_amplitude)) {
             counts->low_amplitude++;
             continue;
         }

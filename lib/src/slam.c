@@ -18,6 +18,11 @@ struct rs_slam {
     uint32_t have_stamp;
     uint64_t last_stamp_us;
     rs_pose2_t current_pose;
+    uint32_t have_last;          /* a scan has been accepted: last_result and last_odom hold */
+    uint32_t last_has_odom;
+    rs_scan_result_t last_result;
+    rs_pose2_t last_odom;
+    uint64_t scans_odometry_only;
     uint64_t scans_in;
     uint64_t scans_rejected;
     uint64_t scans_motion_filtered;
@@ -91,6 +96,46 @@ static int odom_is_valid(const rs_pose2_t *o)
     return o != NULL && isfinite(o->x_m) && isfinite(o->y_m) && isfinite(o->yaw_rad);
 }
 
+static void add_counts(rs_filter_counts_t *sum, const rs_filter_counts_t *c)
+{
+    sum->beams_in += c->beams_in;
+    sum->invalid += c->invalid;
+    sum->no_return += c->no_return;
+    sum->out_of_range += c->out_of_range;
+    sum->low_amplitude += c->low_amplitude;
+    sum->flying_pixel += c->flying_pixel;
+    sum->voxel_merged += c->voxel_merged;
+}
+
+/* A scan with no usable return (open space, a wall out of range, every beam below the amplitude
+ * threshold) says nothing about the map, but its odometry still says where it was taken: its pose
+ * is the last scan's carried by the odometry delta, anchored to the last scan's node, and nothing
+ * is inserted. Without odometry or a scan before it, it is refused as before. */
+static rs_status_t carry_by_odometry(rs_slam_t *s, const rs_pose2_t *odom, const rs_filter_counts_t *counts,
+                                     rs_scan_result_t *result)
+{
+    if (odom == NULL || !s->have_last || !s->last_has_odom) {
+        s->scans_rejected++;
+        return RS_ERR_BAD_INPUT;
+    }
+    rs_scan_result_t *last = &s->last_result;
+    rs_pose2_t pose = rs_pose_compose(s->current_pose, rs_pose_between(s->last_odom, *odom));
+    rs_scan_result_t res;
+    memset(&res, 0, sizeof res);
+    res.inserted = 0;
+    res.node_index = last->node_index;
+    res.pose = pose;
+    /* node o pose_in_node = pose, as for every scan */
+    res.pose_in_node = rs_pose_compose(last->pose_in_node, rs_pose_between(last->pose, pose));
+    add_counts(&s->counts, counts);
+    s->scans_odometry_only++;
+    s->current_pose = pose;
+    s->last_odom = *odom;
+    s->last_result = res;
+    if (result != NULL) *result = res;
+    return 0;
+}
+
 rs_status_t rs_slam_add_scan(rs_slam_t *s, const rs_scan_t *scan, const rs_pose2_t *odom,
                              rs_scan_result_t *result)
 {
@@ -114,8 +159,11 @@ rs_status_t rs_slam_add_scan(rs_slam_t *s, const rs_scan_t *scan, const rs_pose2
         return n;
     }
     if (n < 3) {
-        s->scans_rejected++;
-        return RS_ERR_BAD_INPUT;
+        if (scan->num_beams == 0) { /* a frame without beams is malformed, not an empty view */
+            s->scans_rejected++;
+            return RS_ERR_BAD_INPUT;
+        }
+        return carry_by_odometry(s, odom, &counts, result);
     }
     rs_frontend_input_t in;
     in.stamp_us = scan->stamp_us;
@@ -136,16 +184,15 @@ rs_status_t rs_slam_add_scan(rs_slam_t *s, const rs_scan_t *scan, const rs_pose2
         if (st == RS_ERR_CAPACITY) s->capacity_errors++;
         return st;
     }
-    s->counts.beams_in += counts.beams_in;
-    s->counts.invalid += counts.invalid;
-    s->counts.out_of_range += counts.out_of_range;
-    s->counts.low_amplitude += counts.low_amplitude;
-    s->counts.flying_pixel += counts.flying_pixel;
-    s->counts.voxel_merged += counts.voxel_merged;
+    add_counts(&s->counts, &counts);
     if (st == 0) s->scans_motion_filtered++;
     s->have_stamp = 1;
     s->last_stamp_us = scan->stamp_us;
     s->current_pose = res->pose;
+    s->have_last = 1;
+    s->last_has_odom = odom != NULL;
+    s->last_odom = in.odom;
+    s->last_result = *res;
     return st;
 }
 
@@ -166,8 +213,10 @@ void rs_slam_get_stats(const rs_slam_t *s, rs_slam_stats_t *st)
     st->scans_in = s->scans_in;
     st->scans_rejected = s->scans_rejected;
     st->scans_motion_filtered = s->scans_motion_filtered;
+    st->scans_odometry_only = s->scans_odometry_only;
     st->beams_in = s->counts.beams_in;
     st->beams_invalid = s->counts.invalid;
+    st->beams_no_return = s->counts.no_return;
     st->beams_out_of_range = s->counts.out_of_range;
     st->beams_low_amplitude = s->counts.low_amplitude;
     st->beams_flying_pixel = s->counts.flying_pixel;

@@ -94,7 +94,7 @@ static void test_candump_replay_feeds_tf03_and_the_isotp_scan(void **state)
      * host's flow control and an unrelated FD frame in between; a garbage line is skipped. */
     uint8_t pdu[64];
     float r[3] = {0.5f, 0.6f, 0.7f};
-    rs_scan_t s = {0, 3, -0.1f, 0.1f, r, NULL, NULL};
+    rs_scan_t s = {0, 3, -0.1f, 0.1f, r, NULL, NULL, 0.0f};
     rs_status_t len = rs_canscan_encode(&s, 5, 0, pdu, sizeof pdu);
     assert_int_equal(len, 16 + 6 + 2);
     char text[2048] = "(100.000000) can0 003#E803102700000000\nthis is not a frame\n";

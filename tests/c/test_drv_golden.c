@@ -37,11 +37,11 @@ static void take_scan(const rs_sensor_desc_t *d, void *st, run_t *r)
     d->get_scan(st, &scan);
     if (r->scans == 0) {
         r->first_beams = scan.num_beams;
-        r->first_has_amp = scan.amplitude_lsb != NULL;
+        r->first_has_amp = scan.amplitude != NULL;
         for (uint32_t i = 0; i < scan.num_beams && i < 64; i++) {
             r->first_range[i] = scan.range_m[i];
             r->first_angle[i] = scan.angle_rad[i];
-            r->first_amp[i] = scan.amplitude_lsb ? scan.amplitude_lsb[i] : 0;
+            r->first_amp[i] = scan.amplitude ? (uint16_t)scan.amplitude[i] : 0;
         }
     }
     r->scans++;

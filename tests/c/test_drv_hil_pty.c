@@ -84,7 +84,7 @@ static bytes_t make_stream(void)
         for (int i = 0; i < BEAMS; i++) {
             ranges[i] = raycast(p.x_m, p.y_m, p.yaw_rad + i * RS_PI / 180.0);
         }
-        rs_scan_t s = {0, BEAMS, 0.0f, (float)(RS_PI / 180.0), ranges, NULL, NULL};
+        rs_scan_t s = {0, BEAMS, 0.0f, (float)(RS_PI / 180.0), ranges, NULL, NULL, 0.0f};
         assert_int_equal(rs_sensor_ld06.encode(enc, &s, collect, &b), RS_OK);
     }
     return b;
@@ -151,7 +151,7 @@ static void map_scans(const decoded_t *d, mapped_t *m)
     rs_slam_t *slam = NULL;
     assert_int_equal(rs_slam_init(&slam, &cfg, arena, need), RS_OK);
     for (uint32_t k = 0; k < d->n; k++) {
-        rs_scan_t s = {(uint64_t)k * 100000u, d->beams[k], d->angle[k][0], 0.0f, d->range[k], d->angle[k], NULL};
+        rs_scan_t s = {(uint64_t)k * 100000u, d->beams[k], d->angle[k][0], 0.0f, d->range[k], d->angle[k], NULL, 0.0f};
         rs_pose2_t odom = true_pose((int)k);
         assert_true(rs_slam_add_scan(slam, &s, &odom, NULL) >= 0);
     }

@@ -66,12 +66,23 @@ static void flaser(char *buf, size_t cap, uint32_t n, const char *range, double 
     snprintf(buf + w, cap - w, " %.6f %.6f %.6f %.6f %.6f %.6f %.6f host %.6f\n", x, y, th, ox, oy, oth, t, t);
 }
 
-static rs_log_options_t opts_with(warn_log_t *w)
+/* Options that send warnings to *w. The synthetic logs of the pairing tests declare no maximum
+ * range; declared_max_range_m = -1 keeps its notice out of their warning counts. */
+static rs_log_options_t opts_no_range(warn_log_t *w)
 {
     rs_log_options_t o;
     rs_log_options_default(&o);
     o.warn = on_warn;
     o.warn_context = w;
+    o.declared_max_range_m = -1.0f;
+    return o;
+}
+
+/* Options that send warnings to *w, the file's maximum range honoured as by default. */
+static rs_log_options_t opts_with(warn_log_t *w)
+{
+    rs_log_options_t o = opts_no_range(w);
+    o.declared_max_range_m = 0.0f;
     return o;
 }
 
@@ -91,7 +102,7 @@ static void test_odometry_interpolated_at_scan_stamps(void **state)
     strcat(text, line);
     const char *p = write_plain("interp.log", text);
     warn_log_t w = {0};
-    rs_log_options_t o = opts_with(&w);
+    rs_log_options_t o = opts_no_range(&w);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
@@ -115,7 +126,7 @@ static void test_odometry_interpolated_at_scan_stamps(void **state)
     assert_float_equal(s.scan.angle_min_rad, -M_PI / 2, 1e-6);
     assert_float_equal(s.scan.angle_increment_rad, M_PI / 180, 1e-7);
     assert_float_equal(s.scan.range_m[179], 1.5f, 1e-7);
-    assert_null(s.scan.amplitude_lsb);
+    assert_null(s.scan.amplitude);
 
     assert_int_equal(rs_log_next(log, &s), 1);
     /* theta 3.0 -> -2.9 the short way round (through pi), half way */
@@ -150,7 +161,7 @@ static void test_backward_odom_stamps_fall_back_to_line_order_with_one_warning(v
     strcat(text, line);
     const char *p = write_plain("backward.log", text);
     warn_log_t w = {0};
-    rs_log_options_t o = opts_with(&w);
+    rs_log_options_t o = opts_no_range(&w);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
@@ -178,43 +189,35 @@ static void test_backward_odom_stamps_fall_back_to_line_order_with_one_warning(v
     assert_int_equal(err.line_number, 4);
 }
 
-static void test_own_odom_copying_the_line_before_takes_the_line_after(void **state)
+static void test_flaser_takes_its_own_odom_fields(void **state)
 {
     (void)state;
-    /* As in the Radish logs' GMapping output: FLASER's odom fields repeat the ODOM line before the
-     * scan; the scan's own odometry record follows it, unstamped. */
+    /* Unusable ODOM stamps force line order: each FLASER takes its own odom fields, even when they
+     * equal the ODOM line before it (they are that scan's odometry, whatever the lines around say). */
     char text[8192] = "ODOM 0 0 0 0 0 0 1.0 host 1.0\n"
                       "ODOM 0.5 0.1 0.05 0 0 0 2.0 host 2.0\n";
     char line[2048];
-    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 0.5, 0.1, 0.05, 2.0); /* copy of the line before */
+    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 0.5, 0.1, 0.05, 2.0); /* equal to the line before */
     strcat(text, line);
-    strcat(text, "ODOM 0.7 0.12 0.09 0 0 0 0 host 0\n" /* the odometry at that scan */
+    strcat(text, "ODOM 0.7 0.12 0.09 0 0 0 0 host 0\n"
                  "ODOM 0.9 0.15 0.1 0 0 0 2.5 host 2.5\n");
-    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 1.5, 0.2, 0.3, 3.0); /* fields of its own */
+    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 1.5, 0.2, 0.3, 3.0);
     strcat(text, line);
-    strcat(text, "ODOM 1.6 0.2 0.3 0 0 0 0 host 0\n"
-                 "ODOM 2.0 0.2 0.3 0 0 0 3.5 host 3.5\n");
-    flaser(line, sizeof line, 180, "1.0", 50, 50, 1, 2.0, 0.2, 0.3, 4.0); /* a copy, but nothing after */
-    strcat(text, line);
-    const char *p = write_plain("stale_odom.log", text);
+    const char *p = write_plain("own_odom.log", text);
     warn_log_t w = {0};
-    rs_log_options_t o = opts_with(&w);
+    rs_log_options_t o = opts_no_range(&w);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
     rs_log_get_stats(log, &st);
     assert_int_equal(st.time_policy, RS_LOG_TIME_LINE_ORDER);
-    assert_int_equal(st.scans_odom_after, 1);
-    assert_non_null(strstr(w.last, "1 scans whose own fields only copy the ODOM line before"));
     rs_log_scan_t s;
     assert_int_equal(rs_log_next(log, &s), 1);
-    assert_float_equal(s.odom.x_m, 0.7, EPS);
-    assert_float_equal(s.odom.y_m, 0.12, EPS);
-    assert_float_equal(s.odom.yaw_rad, 0.09, EPS);
+    assert_float_equal(s.odom.x_m, 0.5, EPS);
+    assert_float_equal(s.odom.y_m, 0.1, EPS);
+    assert_float_equal(s.odom.yaw_rad, 0.05, EPS);
     assert_int_equal(rs_log_next(log, &s), 1);
-    assert_float_equal(s.odom.x_m, 1.5, EPS); /* own fields that copy nothing are kept */
-    assert_int_equal(rs_log_next(log, &s), 1);
-    assert_float_equal(s.odom.x_m, 2.0, EPS); /* no line after it: the copy is all there is */
+    assert_float_equal(s.odom.x_m, 1.5, EPS);
     assert_int_equal(rs_log_next(log, &s), 0);
     rs_log_close(log);
 }
@@ -249,14 +252,16 @@ static void test_robotlaser_takes_last_odom_before_it_and_remissions(void **stat
     assert_float_equal(s.scan.angle_min_rad, -1.5f, 1e-7);
     assert_float_equal(s.scan.angle_increment_rad, 0.75f, 1e-7);
     assert_float_equal(s.max_range_m, 30.0f, 1e-6);
-    assert_non_null(s.scan.amplitude_lsb);
-    assert_int_equal(s.scan.amplitude_lsb[0], 20);    /* 10 * 2 */
-    assert_int_equal(s.scan.amplitude_lsb[1], 41);    /* 20.4 * 2 = 40.8, rounded */
-    assert_int_equal(s.scan.amplitude_lsb[2], 0);     /* negative */
-    assert_int_equal(s.scan.amplitude_lsb[3], 65535); /* clamped */
-    assert_int_equal(s.scan.amplitude_lsb[4], 0);     /* NaN */
+    assert_float_equal(s.scan.max_range_m, 30.0f, 1e-6);
+    assert_int_equal(s.max_range_source, RS_LOG_RANGE_MESSAGE);
+    assert_non_null(s.scan.amplitude);
+    assert_float_equal(s.scan.amplitude[0], 20.0f, 1e-5);     /* 10 * 2 */
+    assert_float_equal(s.scan.amplitude[1], 40.8f, 1e-5);     /* real-valued: not rounded */
+    assert_float_equal(s.scan.amplitude[2], 0.0f, 0.0);       /* negative */
+    assert_float_equal(s.scan.amplitude[3], 140000.0f, 1e-2); /* not clamped to 16 bits */
+    assert_float_equal(s.scan.amplitude[4], 0.0f, 0.0);       /* NaN */
     assert_int_equal(rs_log_next(log, &s), 1);
-    assert_null(s.scan.amplitude_lsb);
+    assert_null(s.scan.amplitude);
     /* laser 1 m ahead of a robot heading +y */
     assert_float_equal(s.sensor_offset.x_m, 1.0, 1e-12);
     assert_float_equal(s.sensor_offset.y_m, 0.0, 1e-12);
@@ -311,7 +316,7 @@ static void test_garbage_truncated_and_invalid_ranges_are_counted_and_skipped(vo
     strcat(text, "FLASER 3 1 2");                          /* line 9: cut at end of file */
     const char *p = write_plain("garbage.log", text);
     warn_log_t w = {0};
-    rs_log_options_t o = opts_with(&w);
+    rs_log_options_t o = opts_no_range(&w);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
@@ -358,7 +363,7 @@ static void test_scan_stamps_going_backwards_are_synthesised(void **state)
     strcat(text, line);
     const char *p = write_plain("backtime.log", text);
     warn_log_t w = {0};
-    rs_log_options_t o = opts_with(&w);
+    rs_log_options_t o = opts_no_range(&w);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
@@ -415,7 +420,7 @@ static void test_reference_pose_never_becomes_odometry(void **state)
                  "5 6 0.7 5 6 0.7 0 0 0 0 0 2.0 host 2.0\n");
     const char *p = write_plain("noodom.log", text);
     warn_log_t w = {0};
-    rs_log_options_t o = opts_with(&w);
+    rs_log_options_t o = opts_no_range(&w);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_scan_t s;
@@ -533,7 +538,7 @@ static void test_truncated_gzip_keeps_the_lines_before(void **state)
     fclose(f);
     assert_int_equal(truncate(p, size / 2), 0);
     warn_log_t wl = {0};
-    rs_log_options_t o = opts_with(&wl);
+    rs_log_options_t o = opts_no_range(&wl);
     rs_log_t *log = NULL;
     assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
@@ -567,17 +572,134 @@ static void test_shared_radish_log_if_present(void **state)
     assert_int_equal(st.scans, 440);
     assert_int_equal(st.odom_lines, 7814);
     assert_int_equal(st.time_policy, RS_LOG_TIME_LINE_ORDER);
-    assert_int_equal(w.count, 1);
-    assert_non_null(strstr(w.last, "440 of 7814 ODOM stamps"));
+    assert_int_equal(w.count, 2); /* the stamps, then the inferred no-return code */
+    assert_non_null(strstr(w.last, "readings of exactly 50.000 m"));
     rs_log_scan_t s;
     assert_int_equal(rs_log_next(log, &s), 1);
-    /* first FLASER of the log (line 145): odom 0.889320 -0.124466 -0.496218, a copy of ODOM line 144;
-     * corrected 0.89706 -0.180771 -0.454003. Its odometry is the unstamped line 146 after it. */
-    assert_int_equal(st.scans_odom_after, 440);
+    /* first FLASER of the log (line 145): its own odom fields 0.875141 -0.171104 -0.470114 (the same
+     * values as the unstamped ODOM line 146 after it); corrected pose 0.89706 -0.180771 -0.454003. */
     assert_float_equal(s.odom.x_m, 0.875141, 1e-9);
+    assert_float_equal(s.odom.y_m, -0.171104, 1e-9);
     assert_float_equal(s.odom.yaw_rad, -0.470114, 1e-9);
     assert_float_equal(s.reference_pose.y_m, -0.180771, 1e-9);
     assert_int_equal(s.scan.stamp_us, 21019900);
+    /* aces declares no maximum range; its SICK writes no return as exactly 50 m */
+    assert_float_equal(st.inferred_max_range_m, 50.0f, 1e-6);
+    assert_float_equal(s.scan.max_range_m, 50.0f, 1e-6);
+    assert_int_equal(s.max_range_source, RS_LOG_RANGE_INFERRED);
+    rs_log_close(log);
+}
+
+/* ROBOTLASER1 line: n ranges given as text, m = n remissions, all at pose 0. */
+static void robotlaser(char *buf, size_t cap, const char *max_range, uint32_t n, const char *range,
+                       const char *remission, double stamp)
+{
+    int w = snprintf(buf, cap, "ROBOTLASER1 0 -1.5 3.0 0.01 %s 0.01 0 %u", max_range, n);
+    for (uint32_t i = 0; i < n; i++) w += snprintf(buf + w, cap - (size_t)w, " %s", range);
+    w += snprintf(buf + w, cap - (size_t)w, " %u", n);
+    for (uint32_t i = 0; i < n; i++) w += snprintf(buf + w, cap - (size_t)w, " %s", remission);
+    snprintf(buf + w, cap - (size_t)w, " 0 0 0 0 0 0 0 0 0 0 0 %.3f host %.3f\n", stamp, stamp);
+}
+
+static void test_declared_max_range_and_no_return(void **state)
+{
+    (void)state;
+    /* A simulator that writes no return as maximum_range + 1 (13 m for a 12 m LiDAR), starting at
+     * t = 0: the 0 s stamps of the first records are its epoch, not missing stamps. */
+    char text[16384] = "PARAM robot_front_laser_max 12.0 sim 0\n"
+                       "ODOM 0 0 0 0 0 0 0.0 sim 0.0\n";
+    char line[4096];
+    robotlaser(line, sizeof line, "12.00", 8, "13.000", "0.0", 0.0);
+    strcat(text, line);
+    strcat(text, "ODOM 0.1 0 0 0 0 0 0.1 sim 0.1\n");
+    robotlaser(line, sizeof line, "12.00", 8, "4.25", "0.0731", 0.1);
+    strcat(text, line);
+    strcat(text, "ODOM 0.2 0 0 0 0 0 0.2 sim 0.2\n");
+    const char *p = write_plain("declared.log", text);
+    warn_log_t w = {0};
+    rs_log_options_t o = opts_with(&w);
+    rs_log_t *log = NULL;
+    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
+    rs_log_stats_t st;
+    rs_log_get_stats(log, &st);
+    assert_int_equal(st.time_policy, RS_LOG_TIME_STAMPS); /* a 0 s epoch does not spoil the stamps */
+    assert_int_equal(w.count, 0);
+    assert_int_equal(st.scans_range_declared, 2);
+    assert_float_equal(st.declared_max_range_max_m, 12.0f, 1e-6);
+    assert_int_equal(st.no_return_ranges, 8);
+    rs_log_scan_t s;
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_float_equal(s.scan.max_range_m, 12.0f, 1e-6);
+    assert_true(s.scan.range_m[0] >= s.scan.max_range_m); /* kept as written; the filter drops it */
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_float_equal(s.scan.amplitude[3], 0.0731f, 1e-7);
+    assert_float_equal(s.odom.x_m, 0.1, EPS);
+    rs_log_close(log);
+
+    /* the caller can override what the file declares */
+    o.declared_max_range_m = 20.0f;
+    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
+    rs_log_get_stats(log, &st);
+    assert_int_equal(st.no_return_ranges, 0);
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_int_equal(s.max_range_source, RS_LOG_RANGE_OPTION);
+    rs_log_close(log);
+}
+
+static void test_flaser_max_range_from_param_or_inferred(void **state)
+{
+    (void)state;
+    char text[65536] = "";
+    char line[2048];
+    /* no PARAM: twelve scans pile readings at exactly 81.91 m (a SICK's no-return code) */
+    for (int i = 0; i < 12; i++) {
+        flaser(line, sizeof line, 180, i % 2 ? "81.91" : "3.5", 0, 0, 0, 0.1 * i, 0, 0, 1.0 + i);
+        strcat(text, line);
+    }
+    const char *p = write_plain("pile.log", text);
+    warn_log_t w = {0};
+    rs_log_options_t o = opts_with(&w);
+    rs_log_t *log = NULL;
+    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
+    rs_log_stats_t st;
+    rs_log_get_stats(log, &st);
+    assert_float_equal(st.inferred_max_range_m, 81.91f, 1e-5);
+    assert_int_equal(st.no_return_ranges, 6 * 180);
+    assert_non_null(strstr(w.last, "no-return code"));
+    rs_log_close(log);
+
+    /* the same scans after PARAM robot_front_laser_max: declared, nothing inferred, no warning */
+    char text2[65536] = "PARAM robot_front_laser_max 50 host 0\n";
+    strcat(text2, text);
+    p = write_plain("param.log", text2);
+    warn_log_t w2 = {0};
+    o = opts_with(&w2);
+    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
+    rs_log_get_stats(log, &st);
+    assert_float_equal(st.inferred_max_range_m, 0.0f, 0.0);
+    assert_int_equal(st.scans_range_declared, 12);
+    assert_int_equal(w2.count, 0);
+    rs_log_scan_t s;
+    assert_int_equal(rs_log_next(log, &s), 1);
+    assert_int_equal(s.max_range_source, RS_LOG_RANGE_PARAM);
+    assert_float_equal(s.scan.max_range_m, 50.0f, 1e-6);
+    rs_log_close(log);
+
+    /* real far walls spread over values: no pile, nothing inferred, and the warning says so */
+    char text3[65536] = "";
+    for (int i = 0; i < 12; i++) {
+        char r[16];
+        snprintf(r, sizeof r, "%.3f", 20.0 + 0.011 * i);
+        flaser(line, sizeof line, 180, r, 0, 0, 0, 0.1 * i, 0, 0, 1.0 + i);
+        strcat(text3, line);
+    }
+    p = write_plain("spread.log", text3);
+    warn_log_t w3 = {0};
+    o = opts_with(&w3);
+    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
+    rs_log_get_stats(log, &st);
+    assert_float_equal(st.inferred_max_range_m, 0.0f, 0.0);
+    assert_non_null(strstr(w3.last, "every finite range is taken as a hit"));
     rs_log_close(log);
 }
 
@@ -601,7 +723,9 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_odometry_interpolated_at_scan_stamps),
         cmocka_unit_test(test_backward_odom_stamps_fall_back_to_line_order_with_one_warning),
-        cmocka_unit_test(test_own_odom_copying_the_line_before_takes_the_line_after),
+        cmocka_unit_test(test_flaser_takes_its_own_odom_fields),
+        cmocka_unit_test(test_declared_max_range_and_no_return),
+        cmocka_unit_test(test_flaser_max_range_from_param_or_inferred),
         cmocka_unit_test(test_robotlaser_takes_last_odom_before_it_and_remissions),
         cmocka_unit_test(test_gzip_and_plain_give_the_same_scans),
         cmocka_unit_test(test_garbage_truncated_and_invalid_ranges_are_counted_and_skipped),

@@ -347,8 +347,10 @@ static void test_bad_scans_are_refused_or_counted_without_changing_state(void **
             bad.stamp_us -= 1; /* time going backwards */
             assert_int_equal(rs_slam_add_scan(dirty.slam, &bad, &g_scans[i].odom, &res), RS_ERR_TIME);
             bad = g_scans[i].scan;
-            bad.range_m = junk; /* NaN, negative and zero ranges only */
-            assert_int_equal(rs_slam_add_scan(dirty.slam, &bad, &g_scans[i].odom, &res), RS_ERR_BAD_INPUT);
+            bad.range_m = junk; /* NaN, negative and zero ranges only: no return at all */
+            assert_int_equal(rs_slam_add_scan(dirty.slam, &bad, &g_scans[i].odom, &res), 0);
+            assert_int_equal(res.inserted, 0); /* posed by odometry, nothing inserted */
+            assert_int_equal(rs_slam_add_scan(dirty.slam, &bad, NULL, &res), RS_ERR_BAD_INPUT);
             bad.num_beams = 0; /* empty */
             assert_int_equal(rs_slam_add_scan(dirty.slam, &bad, &g_scans[i].odom, &res), RS_ERR_BAD_INPUT);
             bad = g_scans[i].scan;
@@ -362,6 +364,7 @@ static void test_bad_scans_are_refused_or_counted_without_changing_state(void **
     rs_slam_stats_t st;
     rs_slam_get_stats(dirty.slam, &st);
     assert_int_equal(st.scans_rejected, 5);
+    assert_int_equal(st.scans_odometry_only, 1);
     assert_true(hash_output(clean.slam) == hash_output(dirty.slam));
     __real_free(clean.arena);
     __real_free(dirty.arena);

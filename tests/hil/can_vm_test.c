@@ -99,7 +99,7 @@ int main(void)
     for (int i = 0; i < 360; i++) {
         ranges[i] = 1.0f + 0.01f * (float)i;
     }
-    rs_scan_t scan = {0, 360, -3.14f, 0.0174f, ranges, NULL, NULL};
+    rs_scan_t scan = {0, 360, -3.14f, 0.0174f, ranges, NULL, NULL, 0.0f};
     static uint8_t pdu[RS_ISOTP_SNIFF_MAX_PDU], got[RS_ISOTP_SNIFF_MAX_PDU];
     rs_status_t len = rs_canscan_encode(&scan, 9, 777, pdu, sizeof pdu);
     CHECK(len == 16 + 720 + 2, "scan PDU is 738 bytes");

@@ -47,7 +47,7 @@ typedef struct rs_scan_buf {
     uint32_t num_beams;
     float range_m[RS_DRV_MAX_BEAMS];
     float angle_rad[RS_DRV_MAX_BEAMS];
-    uint16_t amplitude_lsb[RS_DRV_MAX_BEAMS];
+    float amplitude[RS_DRV_MAX_BEAMS]; /* the sensor's raw intensity counts */
 } rs_scan_buf_t;
 
 /* FILLS *scan so that it BORROWS buf's arrays (valid until buf changes). angle_min_rad is the
@@ -56,12 +56,12 @@ void rs_scan_buf_view(const rs_scan_buf_t *buf, int has_amplitude, rs_scan_t *sc
 
 /* Appends one beam; returns 0, or RS_ERR_CAPACITY (and counts it in stats) when full. O(1). */
 rs_status_t rs_scan_buf_push(rs_scan_buf_t *buf, float angle_rad, float range_m,
-                             uint16_t amplitude_lsb, rs_parser_stats_t *stats);
+                             float amplitude, rs_parser_stats_t *stats);
 
 /* The range of the beam of *scan nearest to angle_rad (any multiple of 2pi apart), when it lies
- * within tol_rad; 0 (no return) otherwise. FILLS *amplitude_lsb when not NULL (0 without
+ * within tol_rad; 0 (no return) otherwise. FILLS *amplitude when not NULL (0 without
  * amplitudes). Used by the emulators. O(beams). */
-float rs_scan_lookup(const rs_scan_t *scan, float angle_rad, float tol_rad, uint16_t *amplitude_lsb);
+float rs_scan_lookup(const rs_scan_t *scan, float angle_rad, float tol_rad, float *amplitude);
 
 /* Wraps an angle into [0, 2pi). */
 float rs_wrap_2pi(float angle_rad);

@@ -33,7 +33,7 @@ rs_status_t rs_tf03_feed_frame(rs_tf03_t *p, const rs_can_frame_t *f, uint64_t s
     p->scan.stamp_us = stamp_us;
     p->scan.angle_rad[0] = 0.0f;
     p->scan.range_m[0] = valid ? (float)p->last_distance_cm * 0.01f : 0.0f;
-    p->scan.amplitude_lsb[0] = p->last_strength;
+    p->scan.amplitude[0] = (float)p->last_strength;
     p->stats.points_out++;
     p->stats.scans_out++;
     p->ready = 1;
@@ -127,7 +127,7 @@ rs_status_t rs_canscan_encode(const rs_scan_t *scan, uint16_t seq, uint32_t devi
     RS_VERIFY(scan && out && scan->num_beams > 0 && scan->num_beams <= RS_CANSCAN_MAX_BEAMS,
               RS_ERR_INVALID_ARG);
     uint32_t n = scan->num_beams;
-    uint32_t amp = scan->amplitude_lsb ? 1u : 0u;
+    uint32_t amp = scan->amplitude ? 1u : 0u;
     size_t need = RS_CANSCAN_HEADER + (size_t)n * 2u * (1u + amp) + 2u;
     RS_VERIFY(need <= RS_ISOTP_SNIFF_MAX_PDU, RS_ERR_INVALID_ARG);
     RS_VERIFY(cap >= need, RS_ERR_CAPACITY);
@@ -148,7 +148,9 @@ rs_status_t rs_canscan_encode(const rs_scan_t *scan, uint16_t seq, uint32_t devi
         uint16_t mm = (isfinite(r) && r > 0.0f && r < 65.0f) ? (uint16_t)(r * 1000.0f + 0.5f) : 0u;
         rs_put_le16(out + RS_CANSCAN_HEADER + 2 * i, mm);
         if (amp) {
-            rs_put_le16(out + RS_CANSCAN_HEADER + 2 * n + 2 * i, scan->amplitude_lsb[i]);
+            float a = scan->amplitude[i];
+            uint16_t lsb = a >= 65535.0f ? 65535u : (a > 0.0f ? (uint16_t)lrintf(a) : 0u); /* NaN -> 0 */
+            rs_put_le16(out + RS_CANSCAN_HEADER + 2 * n + 2 * i, lsb);
         }
     }
     rs_put_le16(out + need - 2, rs_crc16_ccitt_update(0xFFFF, out, need - 2));

@@ -49,13 +49,14 @@ void rs_scan_buf_view(const rs_scan_buf_t *buf, int has_amplitude, rs_scan_t *sc
     scan->num_beams = n;
     scan->range_m = buf->range_m;
     scan->angle_rad = buf->angle_rad;
-    scan->amplitude_lsb = has_amplitude ? buf->amplitude_lsb : NULL;
+    scan->amplitude = has_amplitude ? buf->amplitude : NULL;
+    scan->max_range_m = 0.0f; /* the protocols encode no return as 0 */
     scan->angle_min_rad = n ? buf->angle_rad[0] : 0.0f;
     scan->angle_increment_rad = n > 1 ? (buf->angle_rad[n - 1] - buf->angle_rad[0]) / (float)(n - 1) : 0.0f;
 }
 
 rs_status_t rs_scan_buf_push(rs_scan_buf_t *buf, float angle_rad, float range_m,
-                             uint16_t amplitude_lsb, rs_parser_stats_t *stats)
+                             float amplitude, rs_parser_stats_t *stats)
 {
     if (buf->num_beams >= RS_DRV_MAX_BEAMS) {
         stats->points_overflow++;
@@ -63,7 +64,7 @@ rs_status_t rs_scan_buf_push(rs_scan_buf_t *buf, float angle_rad, float range_m,
     }
     buf->angle_rad[buf->num_beams] = angle_rad;
     buf->range_m[buf->num_beams] = range_m;
-    buf->amplitude_lsb[buf->num_beams] = amplitude_lsb;
+    buf->amplitude[buf->num_beams] = amplitude;
     buf->num_beams++;
     return RS_OK;
 }
@@ -84,12 +85,12 @@ float rs_wrap_2pi(float angle_rad)
     return a;
 }
 
-float rs_scan_lookup(const rs_scan_t *scan, float angle_rad, float tol_rad, uint16_t *amplitude_lsb)
+float rs_scan_lookup(const rs_scan_t *scan, float angle_rad, float tol_rad, float *amplitude)
 {
     const float two_pi = (float)(2.0 * RS_PI);
     float best_d = tol_rad;
     float best_r = 0.0f;
-    uint16_t best_a = 0;
+    float best_a = 0.0f;
     float target = rs_wrap_2pi(angle_rad);
     for (uint32_t i = 0; i < scan->num_beams; i++) {
         float a = scan->angle_rad ? scan->angle_rad[i]
@@ -104,11 +105,11 @@ float rs_scan_lookup(const rs_scan_t *scan, float angle_rad, float tol_rad, uint
         if (d <= best_d) {
             best_d = d;
             best_r = scan->range_m[i];
-            best_a = scan->amplitude_lsb ? scan->amplitude_lsb[i] : 0;
+            best_a = scan->amplitude ? scan->amplitude[i] : 0.0f;
         }
     }
-    if (amplitude_lsb) {
-        *amplitude_lsb = best_a;
+    if (amplitude) {
+        *amplitude = best_a;
     }
     return best_r;
 }

@@ -1,6 +1,7 @@
 /* LD06 / LD19 packet parser and emulator (docs/protocols/ld06.md). OS-free. */
 #include "rsdrv/rs_ld06.h"
 
+#include <math.h>
 #include <string.h>
 
 #define LD06_HEADER 0x54u
@@ -231,11 +232,12 @@ static rs_status_t ld06_encode(void *enc, const rs_scan_t *scan, rs_emit_fn emit
                      (float)(RS_LD06_POINTS - 1);
         for (uint32_t i = 0; i < RS_LD06_POINTS; i++) {
             float cdeg = (float)k.start_angle_cdeg + span * (float)i;
-            uint16_t amp = 0;
+            float amp = 0.0f;
             float r = rs_scan_lookup(scan, -cdeg * (DEG2RAD / 100.0f), tol, &amp);
             uint32_t mm = (r > 0.0f && r < 65.0f) ? (uint32_t)(r * 1000.0f + 0.5f) : 0u;
             k.distance_mm[i] = (uint16_t)mm;
-            k.intensity[i] = (uint8_t)(mm ? (amp ? (amp > 255 ? 255 : amp) : 200) : 0);
+            uint8_t lsb = amp >= 255.0f ? 255u : (amp >= 1.0f ? (uint8_t)lrintf(amp) : 0u);
+            k.intensity[i] = (uint8_t)(mm ? (lsb ? lsb : 200u) : 0u);
         }
         rs_ld06_encode_packet(&k, out);
         rs_status_t st = emit(ctx, RS_UNIT_STREAM, out, sizeof out);

@@ -4,7 +4,11 @@
  *
  *   rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt] [--json FILE]
  *          [--format auto|carmen|hokuyo] [--resolution M] [--repeat N] [--no-odom] [--quiet]
+ *          [--declared-max-range M] [--size-for-log]
  *   rs_run --list-keys
+ *
+ * Exit status: 0; 1 an error (unreadable log, unwritable output); 2 bad arguments; 3 scans were
+ * refused because a capacity ran out (the message names the key, its value and what would fit).
  */
 #include <errno.h>
 #include <math.h>
@@ -33,6 +37,8 @@ typedef struct options {
     uint32_t repeat;
     uint32_t no_odom;
     uint32_t quiet;
+    uint32_t size_for_log;
+    float declared_max_range_m;
 } options_t;
 
 static void usage(FILE *f)
@@ -40,7 +46,10 @@ static void usage(FILE *f)
     fprintf(f,
             "usage: rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt]\n"
             "              [--json FILE] [--format auto|carmen|hokuyo] [--resolution M] [--repeat N]\n"
-            "              [--no-odom] [--quiet]\n"
+            "              [--no-odom] [--quiet] [--declared-max-range M] [--size-for-log]\n"
+            "  --declared-max-range M  readings at or beyond M are no return (overrides the log; -1: none)\n"
+            "  --size-for-log          size capacity.* from a pre-pass over the log, then map with them\n"
+            "exit status: 0 ok, 1 error, 2 bad arguments, 3 scans refused for capacity\n"
             "       rs_run --list-keys      print the parameter schema (id name type min max default doc)\n");
 }
 
@@ -103,6 +112,7 @@ static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out,
     lo.format = o->format;
     lo.max_beams = max_beams;
     lo.quiet = o->quiet;
+    lo.declared_max_range_m = o->declared_max_range_m;
     rs_log_t *log = NULL;
     rs_log_error_t err;
     rs_status_t st = rs_log_open(&log, o->log, &lo, &err);
@@ -123,16 +133,16 @@ static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out,
         d->scan = ls.scan;
         size_t nb = ls.scan.num_beams;
         float *r = malloc(sizeof(float) * (nb ? nb : 1));
-        uint16_t *a = ls.scan.amplitude_lsb ? malloc(sizeof(uint16_t) * (nb ? nb : 1)) : NULL;
-        if (r == NULL || (ls.scan.amplitude_lsb && a == NULL)) {
+        float *a = ls.scan.amplitude ? malloc(sizeof(float) * (nb ? nb : 1)) : NULL;
+        if (r == NULL || (ls.scan.amplitude && a == NULL)) {
             fprintf(stderr, "rs_run: out of memory\n");
             rs_log_close(log);
             return -1;
         }
         memcpy(r, ls.scan.range_m, sizeof(float) * nb);
-        if (a) memcpy(a, ls.scan.amplitude_lsb, sizeof(uint16_t) * nb);
+        if (a) memcpy(a, ls.scan.amplitude, sizeof(float) * nb);
         d->scan.range_m = r;
-        d->scan.amplitude_lsb = a;
+        d->scan.amplitude = a;
         d->scan.angle_rad = NULL;
         /* Odometry of the sensor: the core tracks the laser frame. */
         rs_pose2_t off = ls.sensor_offset;
@@ -190,6 +200,113 @@ static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loa
     rs_slam_get_stats(slam, &ro->stats);
     *out_slam = slam;
     return 0;
+}
+
+static uint32_t clamp_key(const char *key, double v)
+{
+    const rs_config_key_t *k = rs_config_find(key);
+    if (v < k->min_value) v = k->min_value;
+    if (v > k->max_value) v = k->max_value;
+    return (uint32_t)ceil(v);
+}
+
+/* Names the capacity that refused scans, its value and a value that fits this log: for nodes and
+ * points an upper bound (every remaining scan a node keeping all its beams), for constraints twice
+ * the rate so far (closures per node are not bounded by the log). */
+static void report_capacity(const rs_config_t *cfg, const run_output_t *ro, const loaded_scan_t *scans, uint32_t n)
+{
+    const rs_slam_stats_t *s = &ro->stats;
+    uint32_t first = ro->first_error_scan;
+    double beams_left = 0.0;
+    for (uint32_t i = first; i < n; ++i) beams_left += scans[i].scan.num_beams;
+    const char *key = "capacity.max_nodes";
+    double value = cfg->max_nodes, fit = (double)s->nodes + (double)(n - first) + 1.0;
+    if (cfg->algorithm == RS_ALGORITHM_GRAPH && s->stored_points + cfg->max_beams > cfg->max_stored_points) {
+        key = "capacity.max_stored_points";
+        value = cfg->max_stored_points;
+        fit = (double)s->stored_points + beams_left;
+    } else if (cfg->algorithm == RS_ALGORITHM_GRAPH && s->constraints + 2u > cfg->max_constraints) {
+        key = "capacity.max_constraints";
+        value = cfg->max_constraints;
+        fit = 2.0 * (double)s->constraints * (double)n / (double)(first > 0 ? first : 1);
+    }
+    uint32_t v = clamp_key(key, fit);
+    fprintf(stderr,
+            "rs_run: error: %u of %u scans refused from scan %u on: %s = %.0f ran out; %s=%u fits this log "
+            "(--set %s=%u, or --size-for-log to size every capacity from a pre-pass)\n",
+            ro->errors, n, first, key, value, key, v, key, v);
+}
+
+/* Pre-pass: maps the log with the capacities opened to what it could need, then sets each
+ * capacity to what was used plus a margin. Returns 0, or -1 when even the pre-pass is refused. */
+static int size_for_log(rs_config_t *cfg, const loaded_scan_t *scans, uint32_t n, int quiet)
+{
+    rs_config_t big = *cfg;
+    uint64_t beams = 0;
+    for (uint32_t i = 0; i < n; ++i) beams += scans[i].scan.num_beams;
+    big.max_nodes = clamp_key("capacity.max_nodes", fmax((double)cfg->max_nodes, (double)n + 16.0));
+    big.max_stored_points =
+        clamp_key("capacity.max_stored_points", fmax((double)cfg->max_stored_points, (double)beams));
+    big.max_constraints =
+        clamp_key("capacity.max_constraints", fmax((double)cfg->max_constraints, 16.0 * ((double)n + 16.0)));
+    size_t bytes = rs_slam_mem_required(&big);
+    void *arena = malloc(bytes);
+    rs_scan_result_t *results = calloc(n ? n : 1, sizeof *results);
+    rs_status_t *status = calloc(n ? n : 1, sizeof *status);
+    rs_slam_t *slam = NULL;
+    run_output_t ro;
+    int rc = -1;
+    if (arena && results && status && run_once(&big, arena, bytes, scans, n, results, status, &slam, &ro) == 0) {
+        if (ro.stats.capacity_errors == 0) {
+            cfg->max_nodes = clamp_key("capacity.max_nodes", 1.1 * (double)ro.stats.nodes + 16.0);
+            if (cfg->algorithm == RS_ALGORITHM_GRAPH) {
+                cfg->max_stored_points = clamp_key("capacity.max_stored_points",
+                                                   1.1 * (double)ro.stats.stored_points + (double)cfg->max_beams);
+                cfg->max_constraints =
+                    clamp_key("capacity.max_constraints", 1.25 * (double)ro.stats.constraints + 64.0);
+            }
+            if (!quiet) {
+                fprintf(stderr,
+                        "rs_run: sized for this log: --set capacity.max_nodes=%u --set capacity.max_stored_points=%u "
+                        "--set capacity.max_constraints=%u (arena %zu bytes)\n",
+                        cfg->max_nodes, cfg->max_stored_points, cfg->max_constraints, rs_slam_mem_required(cfg));
+            }
+            rc = 0;
+        } else {
+            report_capacity(&big, &ro, scans, n);
+        }
+    } else {
+        fprintf(stderr, "rs_run: --size-for-log: cannot allocate the %zu-byte pre-pass arena\n", bytes);
+    }
+    free(arena);
+    free(results);
+    free(status);
+    return rc;
+}
+
+/* An amplitude threshold that drops most returns is almost always in another sensor's units (raw
+ * counts against a logger's real-valued remissions): say so, with the units this log has. */
+static void check_amplitude_units(const rs_config_t *cfg, const rs_slam_stats_t *s, const loaded_scan_t *scans,
+                                  uint32_t n)
+{
+    uint64_t returns = s->beams_in - s->beams_invalid - s->beams_no_return - s->beams_out_of_range;
+    if (cfg->filter.min_amplitude <= 0.0f || returns == 0 || 2u * s->beams_low_amplitude <= returns) return;
+    float lo = INFINITY, hi = -INFINITY;
+    for (uint32_t i = 0; i < n; ++i) {
+        const rs_scan_t *sc = &scans[i].scan;
+        for (uint32_t k = 0; sc->amplitude && k < sc->num_beams; ++k) {
+            float a = sc->amplitude[k];
+            if (a > 0.0f && a < lo) lo = a;
+            if (a > hi) hi = a;
+        }
+    }
+    fprintf(stderr,
+            "rs_run: warning: filter.min_amplitude = %g dropped %llu of %llu returns (%.0f %%); this log's "
+            "amplitudes span %g to %g in its own units: is the threshold in another sensor's units? "
+            "(rangeslam log-info LOG shows their distribution)\n",
+            (double)cfg->filter.min_amplitude, (unsigned long long)s->beams_low_amplitude,
+            (unsigned long long)returns, 100.0 * (double)s->beams_low_amplitude / (double)returns,
+            isfinite(lo) ? (double)lo : 0.0, isfinite(hi) ? (double)hi : 0.0);
 }
 
 static int write_map(const rs_slam_t *slam, const char *pgm_path, float res)
@@ -283,6 +400,7 @@ int main(int argc, char **argv)
         }
         if (!strcmp(a, "--no-odom")) { o.no_odom = 1; continue; }
         if (!strcmp(a, "--quiet")) { o.quiet = 1; continue; }
+        if (!strcmp(a, "--size-for-log")) { o.size_for_log = 1; continue; }
         if (v == NULL) {
             fprintf(stderr, "rs_run: %s needs a value\n", a);
             return 2;
@@ -294,6 +412,14 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--json")) o.json_out = v;
         else if (!strcmp(a, "--resolution")) o.resolution_m = strtof(v, NULL);
         else if (!strcmp(a, "--repeat")) o.repeat = (uint32_t)strtoul(v, NULL, 10);
+        else if (!strcmp(a, "--declared-max-range")) {
+            char *end = NULL;
+            o.declared_max_range_m = strtof(v, &end);
+            if (end == v || *end != '\0' || !isfinite(o.declared_max_range_m)) {
+                fprintf(stderr, "rs_run: --declared-max-range expects metres (or -1 for none), got '%s'\n", v);
+                return 2;
+            }
+        }
         else if (!strcmp(a, "--set")) {
             if (apply_set(&cfg, v) != 0) return 2;
         } else if (!strcmp(a, "--format")) {
@@ -326,6 +452,7 @@ int main(int argc, char **argv)
     uint32_t n = 0;
     rs_log_stats_t ls;
     if (load_log(&o, cfg.max_beams, &scans, &n, &ls) != 0) return 1;
+    if (o.size_for_log && size_for_log(&cfg, scans, n, (int)o.quiet) != 0) return 3;
 
     size_t bytes = rs_slam_mem_required(&cfg);
     void *arena = malloc(bytes);
@@ -344,22 +471,27 @@ int main(int argc, char **argv)
     }
     qsort(times, o.repeat, sizeof *times, cmp_double);
     double median = times[o.repeat / 2];
-    if (ro.errors > 0 && !o.quiet) {
+    int rc = 0;
+    check_amplitude_units(&cfg, &ro.stats, scans, n);
+    if (ro.stats.capacity_errors > 0) {
+        report_capacity(&cfg, &ro, scans, n); /* an error, even with --quiet: the map is missing scans */
+        rc = 3;
+    } else if (ro.errors > 0 && !o.quiet) {
         fprintf(stderr, "rs_run: %u scan(s) refused; first at scan %u: %s\n", ro.errors, ro.first_error_scan,
                 rs_strerror(ro.first_error));
     }
-    int rc = 0;
     if (o.map_out && write_map(slam, o.map_out, o.resolution_m) != 0) rc = 1;
     if (o.traj_out && write_trajectory(slam, o.traj_out, scans, results, status, n) != 0) rc = 1;
     const rs_slam_stats_t *s = &ro.stats;
     double sps = median > 0 ? (double)n / median : 0.0;
     if (!o.quiet) {
-        printf("scans          %u (refused %u, motion-filtered %llu)\n", n, ro.errors,
-               (unsigned long long)s->scans_motion_filtered);
+        printf("scans          %u (refused %u, motion-filtered %llu, no usable return %llu: posed by odometry)\n", n,
+               ro.errors, (unsigned long long)s->scans_motion_filtered, (unsigned long long)s->scans_odometry_only);
         printf("nodes          %u\nsubmaps        %u\nloop closures  %u (searches %u)\noptimizations  %u\n",
                s->nodes, s->submaps, s->loop_closures, s->loop_searches, s->optimizations);
-        printf("beams dropped  invalid %llu, range %llu, amplitude %llu, flying %llu, voxel %llu\n",
-               (unsigned long long)s->beams_invalid, (unsigned long long)s->beams_out_of_range,
+        printf("beams dropped  invalid %llu, no return %llu, range %llu, amplitude %llu, flying %llu, voxel %llu\n",
+               (unsigned long long)s->beams_invalid, (unsigned long long)s->beams_no_return,
+               (unsigned long long)s->beams_out_of_range,
                (unsigned long long)s->beams_low_amplitude, (unsigned long long)s->beams_flying_pixel,
                (unsigned long long)s->beams_voxel_merged);
         if (s->map_tiles > 0u) {
@@ -386,14 +518,21 @@ int main(int argc, char **argv)
         for (uint32_t r = 0; r < o.repeat; ++r) fprintf(f, "%s%.6f", r ? ", " : "", times[r]);
         fprintf(f,
                 "], \"scans_per_s\": %.3f, \"arena_bytes\": %zu, \"beams_in\": %llu, \"beams_invalid\": %llu, "
+                "\"beams_no_return\": %llu, "
                 "\"beams_out_of_range\": %llu, \"beams_low_amplitude\": %llu, \"beams_flying_pixel\": %llu, "
                 "\"capacity_errors\": %u, \"map_tiles\": %u, \"map_tiles_peak\": %u, \"particles_collapsed\": %u, "
                 "\"shared_history_nodes\": %u, "
-                "\"time_policy\": \"%s\", \"scans_without_odom\": %u}\n",
+                "\"time_policy\": \"%s\", \"scans_without_odom\": %u, \"stored_points\": %llu, "
+                "\"constraints\": %u, \"scans_odometry_only\": %llu, \"scans_range_declared\": %u, \"declared_max_range_m\": [%.6g, %.6g], "
+                "\"inferred_max_range_m\": %.6g, \"no_return_ranges\": %u}\n",
                 sps, bytes, (unsigned long long)s->beams_in, (unsigned long long)s->beams_invalid,
+                (unsigned long long)s->beams_no_return,
                 (unsigned long long)s->beams_out_of_range, (unsigned long long)s->beams_low_amplitude,
                 (unsigned long long)s->beams_flying_pixel, s->capacity_errors, s->map_tiles,
-                s->map_tiles_peak, s->particles_collapsed, s->shared_history_nodes, ls.time_policy == RS_LOG_TIME_STAMPS ? "stamps" : "line_order", ls.scans_without_odom);
+                s->map_tiles_peak, s->particles_collapsed, s->shared_history_nodes, ls.time_policy == RS_LOG_TIME_STAMPS ? "stamps" : "line_order", ls.scans_without_odom,
+                (unsigned long long)s->stored_points, s->constraints, (unsigned long long)s->scans_odometry_only, ls.scans_range_declared,
+                (double)ls.declared_max_range_min_m, (double)ls.declared_max_range_max_m,
+                (double)ls.inferred_max_range_m, ls.no_return_ranges);
         fclose(f);
     }
     return rc;

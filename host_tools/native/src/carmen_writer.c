@@ -15,7 +15,7 @@ rs_status_t rs_carmen_write_robotlaser(FILE *out, const rs_scan_t *scan, float m
     }
     float amin = scan->angle_min_rad, ainc = scan->angle_increment_rad;
     float *r = calloc(n, sizeof *r);
-    uint16_t *a = calloc(n, sizeof *a);
+    float *a = calloc(n, sizeof *a);
     if (!r || !a) {
         free(r);
         free(a);
@@ -44,14 +44,14 @@ rs_status_t rs_carmen_write_robotlaser(FILE *out, const rs_scan_t *scan, float m
             }
             if (r[k] == 0.0f || v < r[k]) {
                 r[k] = v;
-                a[k] = scan->amplitude_lsb ? scan->amplitude_lsb[i] : 0;
+                a[k] = scan->amplitude ? scan->amplitude[i] : 0.0f;
             }
         }
     } else {
         for (uint32_t i = 0; i < n; i++) {
             float v = scan->range_m[i];
             r[i] = (isfinite(v) && v > 0.0f) ? v : 0.0f;
-            a[i] = scan->amplitude_lsb ? scan->amplitude_lsb[i] : 0;
+            a[i] = scan->amplitude ? scan->amplitude[i] : 0.0f;
         }
     }
     double t = (double)scan->stamp_us * 1e-6;
@@ -60,10 +60,11 @@ rs_status_t rs_carmen_write_robotlaser(FILE *out, const rs_scan_t *scan, float m
     for (uint32_t i = 0; ok && i < n; i++) {
         ok = fprintf(out, " %.3f", (double)r[i]) > 0;
     }
-    if (scan->amplitude_lsb) {
+    if (scan->amplitude) {
         ok = ok && fprintf(out, " %u", n) > 0;
         for (uint32_t i = 0; ok && i < n; i++) {
-            ok = fprintf(out, " %u", a[i]) > 0;
+            /* %.9g: a float read back bit-exactly; integral counts print as integers */
+            ok = fprintf(out, " %.9g", isfinite(a[i]) ? (double)a[i] : 0.0) > 0;
         }
     } else {
         ok = ok && fprintf(out, " 0") > 0;

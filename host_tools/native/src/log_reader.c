@@ -26,7 +26,8 @@ typedef struct rs_log_scan_rec {
     uint8_t has_ref;
     uint8_t has_odom;
     rs_log_message_t message;
-    float max_range_m;
+    float max_range_m;       /* what the file declares for this scan, 0 = nothing */
+    uint8_t max_range_source; /* rs_log_range_source_t */
     rs_pose2_t own_odom;
     rs_pose2_t ref;
     rs_pose2_t offset;
@@ -53,19 +54,27 @@ struct rs_log {
     char **tok;
     uint32_t tok_cap;
     float *ranges;
-    uint16_t *amps;
+    float *amps;
     uint32_t beam_cap;
     uint32_t next_scan; /* pass 2 cursor */
     uint32_t cur_line;
     char reasons[RS_LOG_REASONS_SHOWN][200];
     uint32_t num_reasons;
     uint32_t first_invalid_range_line;
+    float param_max_range_m;  /* latest PARAM robot_front_laser_max, 0 = none yet */
+    uint32_t *range_hist;     /* RS_LOG_HIST_BINS bins of RS_LOG_HIST_BIN_M over every finite range */
+    float top_range_m;        /* largest finite range of scans that declare no maximum */
+    uint32_t top_range_count; /* how often exactly that value occurs */
     char last_error[320];
 };
+
+#define RS_LOG_HIST_BIN_M 0.01
+#define RS_LOG_HIST_BINS 40000u /* 0 .. 400 m; farther ranges go to the last bin */
 
 /* Result of classifying one line. */
 enum rs_log_kind {
     K_SCAN,
+    K_PARAM, /* a PARAM line that declares something the reader uses */
     K_ODOM,
     K_IGNORED,
     K_UNKNOWN_TYPE,
@@ -78,6 +87,7 @@ typedef struct rs_log_parsed {
     rs_log_scan_rec_t scan;
     rs_log_odom_rec_t odom;
     uint32_t invalid_ranges;
+    float param_max_range_m;
     int64_t enc_left, enc_right;
     char why[160];
 } rs_log_parsed_t;
@@ -149,6 +159,13 @@ static int parse_i64(const char *s, int64_t *v)
 }
 
 /* CARMEN seconds -> us; 0 when missing, non-finite or not positive. */
+/* A stamp of exactly 0 s on the first record of a stream is a simulator's epoch, not a missing
+ * stamp: it becomes 1 us (0 is the reader's "missing"). Later zeros stay missing. */
+static uint64_t first_stamp(double s, uint32_t records_before)
+{
+    return (s == 0.0 && records_before == 0u) ? 1u : 0u;
+}
+
 static uint64_t stamp_from_seconds(double s)
 {
     if (!isfinite(s) || s <= 0.0 || s > 1.0e12) {
@@ -277,7 +294,7 @@ static int ensure_beams(rs_log_t *log, uint32_t n)
         return 0;
     }
     log->ranges = r;
-    uint16_t *a = realloc(log->amps, (size_t)n * sizeof(uint16_t));
+    float *a = realloc(log->amps, (size_t)n * sizeof(float));
     if (a == NULL) {
         return 0;
     }
@@ -354,7 +371,7 @@ static enum rs_log_kind parse_flaser(rs_log_t *log, uint32_t ntok, rs_log_parsed
     s->has_ref = 1;
     s->own_odom = (rs_pose2_t){f[3], f[4], f[5]};
     s->has_own_odom = 1;
-    s->raw_stamp_us = stamp_from_seconds(f[6]);
+    s->raw_stamp_us = stamp_from_seconds(f[6]) | first_stamp(f[6], log->num_scans);
     return K_SCAN;
 }
 
@@ -405,8 +422,8 @@ static enum rs_log_kind parse_laser_block(rs_log_t *log, uint32_t ntok, int robo
             snprintf(out->why, sizeof out->why, "remission %u is not a number", i);
             return K_GARBAGE;
         }
-        double a = isfinite(e) && e > 0.0 ? floor(e * (double)log->opts.remission_scale + 0.5) : 0.0;
-        log->amps[i] = (uint16_t)(a > 65535.0 ? 65535.0 : a);
+        /* kept in the log's own units: remissions are real numbers in many loggers */
+        log->amps[i] = isfinite(e) && e > 0.0 ? (float)(e * (double)log->opts.remission_scale) : 0.0f;
     }
     rs_log_scan_rec_t *s = &out->scan;
     uint32_t at = 10u + n + m;
@@ -427,8 +444,9 @@ static enum rs_log_kind parse_laser_block(rs_log_t *log, uint32_t ntok, int robo
     }
     s->message = robot ? RS_LOG_MSG_ROBOTLASER1 : RS_LOG_MSG_RAWLASER;
     s->beams = n;
-    s->max_range_m = (float)cfg[3];
-    s->raw_stamp_us = stamp_from_seconds(ts);
+    s->max_range_m = isfinite(cfg[3]) && cfg[3] > 0.0 ? (float)cfg[3] : 0.0f;
+    s->max_range_source = s->max_range_m > 0.0f ? RS_LOG_RANGE_MESSAGE : RS_LOG_RANGE_NONE;
+    s->raw_stamp_us = stamp_from_seconds(ts) | first_stamp(ts, log->num_scans);
     /* angle fields are kept on the record through the pass-2 parse; see fill_scan() */
     return K_SCAN;
 }
@@ -452,7 +470,7 @@ static enum rs_log_kind parse_odom(rs_log_t *log, uint32_t ntok, rs_log_parsed_t
         return K_GARBAGE;
     }
     out->odom.pose = (rs_pose2_t){f[0], f[1], f[2]};
-    out->odom.stamp_us = stamp_from_seconds(f[6]);
+    out->odom.stamp_us = stamp_from_seconds(f[6]) | first_stamp(f[6], log->num_odom);
     return K_ODOM;
 }
 
@@ -510,6 +528,13 @@ static enum rs_log_kind parse_line(rs_log_t *log, rs_log_parsed_t *out, int *oom
     }
     if (strcmp(kw, "ODOM") == 0) {
         return parse_odom(log, ntok, out);
+    }
+    if (strcmp(kw, "PARAM") == 0 && ntok >= 3u && strcmp(log->tok[1], "robot_front_laser_max") == 0) {
+        double v;
+        if (parse_double(log->tok[2], &v) && isfinite(v) && v > 0.0) {
+            out->param_max_range_m = (float)v;
+            return K_PARAM;
+        }
     }
     static const char *const ignored[] = {"PARAM", "SYNC", "NEFF", "TRUEPOS", "RLASER", "ROBOTLASER2",
                                           "LASER1", "LASER2", "LASER3", "LASER4", NULL};
@@ -601,6 +626,83 @@ static void note_bad(rs_log_t *log, const rs_log_parsed_t *p)
     }
 }
 
+/* What the file says is the maximum range of this scan: its message's field, else the last PARAM
+ * robot_front_laser_max, unless the caller overrides. Counts the ranges at or beyond it (no
+ * return); scans that declare nothing feed the histogram infer_max_range() reads. 0 = no memory. */
+static int declare_max_range(rs_log_t *log, rs_log_scan_rec_t *rec)
+{
+    float forced = log->opts.declared_max_range_m;
+    if (forced > 0.0f) {
+        rec->max_range_m = forced;
+        rec->max_range_source = RS_LOG_RANGE_OPTION;
+    } else if (forced < 0.0f) {
+        rec->max_range_m = 0.0f;
+        rec->max_range_source = RS_LOG_RANGE_NONE;
+    } else if (rec->max_range_m <= 0.0f && log->param_max_range_m > 0.0f) {
+        rec->max_range_m = log->param_max_range_m;
+        rec->max_range_source = RS_LOG_RANGE_PARAM;
+    }
+    rs_log_stats_t *st = &log->stats;
+    if (rec->max_range_m > 0.0f) {
+        st->scans_range_declared++;
+        if (st->declared_max_range_min_m == 0.0f || rec->max_range_m < st->declared_max_range_min_m) {
+            st->declared_max_range_min_m = rec->max_range_m;
+        }
+        if (rec->max_range_m > st->declared_max_range_max_m) st->declared_max_range_max_m = rec->max_range_m;
+        for (uint32_t i = 0; i < rec->beams; i++) {
+            if (log->ranges[i] >= rec->max_range_m) st->no_return_ranges++; /* NaN compares false */
+        }
+        return 1;
+    }
+    if (rec->message == RS_LOG_MSG_HOKUYO || forced < 0.0f) {
+        return 1; /* its format's no return is 0; nothing to infer */
+    }
+    if (log->range_hist == NULL) {
+        log->range_hist = calloc(RS_LOG_HIST_BINS, sizeof *log->range_hist);
+        if (log->range_hist == NULL) return 0;
+    }
+    for (uint32_t i = 0; i < rec->beams; i++) {
+        float r = log->ranges[i];
+        if (!(r > 0.0f)) continue;
+        double b = (double)r / RS_LOG_HIST_BIN_M;
+        log->range_hist[b < (double)(RS_LOG_HIST_BINS - 1u) ? (uint32_t)b : RS_LOG_HIST_BINS - 1u]++;
+        if (r > log->top_range_m) {
+            log->top_range_m = r;
+            log->top_range_count = 1;
+        } else if (r == log->top_range_m) {
+            log->top_range_count++;
+        }
+    }
+    return 1;
+}
+
+/* Scans that declare no maximum range: many sensors write "no return" as one fixed value at the top
+ * of their range (SICK LMS 81.91 m, a driver's max_range + 1). A largest value that repeats exactly,
+ * at least RS_LOG_PILE_MIN times and more than twice as often as every range within 1 % below it,
+ * is such a code, not a wall: it becomes those scans' maximum range, and a warning says so. */
+#define RS_LOG_PILE_MIN 10u
+static void infer_max_range(rs_log_t *log)
+{
+    if (log->range_hist == NULL || log->top_range_count < RS_LOG_PILE_MIN) return;
+    double top = (double)log->top_range_m;
+    uint32_t hi = (uint32_t)fmin(top / RS_LOG_HIST_BIN_M, (double)(RS_LOG_HIST_BINS - 1u));
+    uint32_t lo = (uint32_t)fmin(0.99 * top / RS_LOG_HIST_BIN_M, (double)hi);
+    uint64_t below = 0;
+    for (uint32_t b = lo; b <= hi; b++) below += log->range_hist[b];
+    below -= log->top_range_count;
+    if ((uint64_t)log->top_range_count <= 2u * below) return;
+    rs_log_stats_t *st = &log->stats;
+    st->inferred_max_range_m = log->top_range_m;
+    st->no_return_ranges += log->top_range_count;
+    for (uint32_t i = 0; i < log->num_scans; i++) {
+        rs_log_scan_rec_t *rec = &log->scans[i];
+        if (rec->max_range_m <= 0.0f && rec->message != RS_LOG_MSG_HOKUYO) {
+            rec->max_range_m = log->top_range_m;
+            rec->max_range_source = RS_LOG_RANGE_INFERRED;
+        }
+    }
+}
+
 static rs_status_t index_log(rs_log_t *log, rs_log_error_t *err)
 {
     rs_diffdrive_t dd;
@@ -633,6 +735,10 @@ static rs_status_t index_log(rs_log_t *log, rs_log_error_t *err)
             return RS_ERR_NO_MEMORY;
         }
         switch (k) {
+        case K_PARAM:
+            log->param_max_range_m = p.param_max_range_m;
+            log->stats.ignored_lines++;
+            break;
         case K_IGNORED:
             log->stats.ignored_lines++;
             break;
@@ -674,6 +780,10 @@ static rs_status_t index_log(rs_log_t *log, rs_log_error_t *err)
                 log->first_invalid_range_line = log->cur_line;
             }
             log->stats.invalid_ranges += p.invalid_ranges;
+            if (!declare_max_range(log, &p.scan)) {
+                set_err(err, log->cur_line, "%s: out of memory", log->path);
+                return RS_ERR_NO_MEMORY;
+            }
             p.scan.line = log->cur_line;
             p.scan.odom_before = log->num_odom;
             if (p.scan.message == RS_LOG_MSG_HOKUYO) {
@@ -689,6 +799,7 @@ static rs_status_t index_log(rs_log_t *log, rs_log_error_t *err)
     }
     log->stats.scans = log->num_scans;
     log->stats.odom_lines = log->num_odom;
+    infer_max_range(log);
     if (log->num_scans == 0u) {
         uint32_t bad = log->stats.garbage_lines + log->stats.truncated_lines + log->stats.beam_mismatch_lines;
         if (log->stats.lines == log->stats.ignored_lines && bad == 0u && log->num_odom == 0u) {
@@ -793,26 +904,13 @@ static void assign_by_stamps(rs_log_t *log)
     }
 }
 
-static int same_pose(rs_pose2_t a, rs_pose2_t b) { return a.x_m == b.x_m && a.y_m == b.y_m && a.yaw_rad == b.yaw_rad; }
-
-/* Line order: the scan's own odometry fields, unless they are merely a copy of the last ODOM line
- * before it (a stale sample, not the odometry at the scan: the Radish logs' GMapping output writes
- * the scan's own odometry record as the next, unstamped ODOM line); then the first ODOM line after
- * the scan and before the next one. Else the last ODOM line before it. */
+/* Line order: the scan's own odometry fields (FLASER odom_*, Hokuyo encoders), else the last ODOM
+ * line before it. */
 static void assign_by_line_order(rs_log_t *log)
 {
     for (uint32_t i = 0; i < log->num_scans; i++) {
         rs_log_scan_rec_t *s = &log->scans[i];
-        const uint32_t after = s->odom_before; /* index of the first ODOM line after the scan */
-        const uint32_t next_scan_before = i + 1u < log->num_scans ? log->scans[i + 1u].odom_before : log->num_odom;
-        const int has_after = after < log->num_odom && after < next_scan_before;
-        const int stale =
-            s->has_own_odom && s->odom_before > 0u && same_pose(s->own_odom, log->odom[s->odom_before - 1u].pose);
-        if (stale && has_after) {
-            s->odom = log->odom[after].pose;
-            s->has_odom = 1;
-            log->stats.scans_odom_after++;
-        } else if (s->has_own_odom) {
+        if (s->has_own_odom) {
             s->odom = s->own_odom;
             s->has_odom = 1;
         } else if (s->odom_before > 0u) {
@@ -898,10 +996,8 @@ static rs_status_t decide_time(rs_log_t *log, rs_log_error_t *err)
             snprintf(msg, sizeof msg,
                      "warning: %s: odometry paired with scans by line order, not by time stamp: %s. Each "
                      "scan takes its own line's odometry fields (FLASER odom_x/odom_y/odom_theta) or else "
-                     "the last ODOM line before it; %u scans whose own fields only copy the ODOM line before "
-                     "them took the ODOM line right after them instead; %u scan stamps were synthesised to "
-                     "keep time increasing.",
-                     log->path, why, log->stats.scans_odom_after, log->stats.scan_stamps_synthesised);
+                     "the last ODOM line before it; %u scan stamps were synthesised to keep time increasing.",
+                     log->path, why, log->stats.scan_stamps_synthesised);
             emit_warning(log, msg);
         }
     } else {
@@ -941,6 +1037,30 @@ static void summary_warnings(rs_log_t *log, int timing_warned)
             snprintf(msg + w, sizeof msg - (size_t)w, "; compressed data ends early after line %u",
                      st->lines);
         }
+        emit_warning(log, msg);
+    }
+    uint32_t undeclared = 0, inferred = 0;
+    for (uint32_t i = 0; i < log->num_scans; i++) {
+        const rs_log_scan_rec_t *rec = &log->scans[i];
+        if (rec->max_range_source == RS_LOG_RANGE_INFERRED) inferred++;
+        if (rec->max_range_source == RS_LOG_RANGE_NONE && rec->message != RS_LOG_MSG_HOKUYO &&
+            log->opts.declared_max_range_m == 0.0f) {
+            undeclared++;
+        }
+    }
+    if (inferred) {
+        snprintf(msg, sizeof msg,
+                 "warning: %s: %u of %u scans declare no maximum range (no maximum_range field, no PARAM "
+                 "robot_front_laser_max); %u readings of exactly %.3f m, their largest value, are taken as "
+                 "the sensor's no-return code, not as walls (--declared-max-range M overrides, -1 keeps them)",
+                 log->path, inferred, st->scans, log->top_range_count, (double)st->inferred_max_range_m);
+        emit_warning(log, msg);
+    } else if (undeclared) {
+        snprintf(msg, sizeof msg,
+                 "warning: %s: %u of %u scans declare no maximum range (no maximum_range field, no PARAM "
+                 "robot_front_laser_max) and show no no-return code: every finite range is taken as a hit "
+                 "(--declared-max-range M if the sensor writes no return as a fixed value)",
+                 log->path, undeclared, st->scans);
         emit_warning(log, msg);
     }
     if (!timing_warned && st->scan_stamps_synthesised) {
@@ -991,6 +1111,7 @@ static rs_status_t resolve_options(rs_log_options_t *o, const rs_log_options_t *
     RS_VERIFY(isfinite(o->hokuyo_fov_deg) && o->hokuyo_fov_deg > 0.0f && o->hokuyo_fov_deg <= 360.0f,
               RS_ERR_INVALID_ARG);
     RS_VERIFY(isfinite(o->remission_scale) && o->remission_scale > 0.0f, RS_ERR_INVALID_ARG);
+    RS_VERIFY(isfinite(o->declared_max_range_m), RS_ERR_INVALID_ARG);
     RS_VERIFY(o->hokuyo_beams >= 2u && o->hokuyo_beams <= 100000u, RS_ERR_INVALID_ARG);
     return RS_OK;
 }
@@ -1119,13 +1240,15 @@ rs_status_t rs_log_next(rs_log_t *log, rs_log_scan_t *out)
         parse_u32(log->tok[9u + rec->beams], &m);
         has_amp = m == rec->beams;
     }
-    out->scan.amplitude_lsb = has_amp ? log->amps : NULL;
+    out->scan.amplitude = has_amp ? log->amps : NULL;
+    out->scan.max_range_m = rec->max_range_m;
     out->odom = rec->odom;
     out->has_odom = rec->has_odom;
     out->reference_pose = rec->ref;
     out->has_reference = rec->has_ref;
     out->sensor_offset = rec->offset;
     out->max_range_m = rec->max_range_m;
+    out->max_range_source = (rs_log_range_source_t)rec->max_range_source;
     out->message = rec->message;
     out->line_number = rec->line;
     out->scan_index = log->next_scan;
@@ -1212,5 +1335,6 @@ void rs_log_close(rs_log_t *log)
     free(log->tok);
     free(log->ranges);
     free(log->amps);
+    free(log->range_hist);
     free(log);
 }

@@ -4,7 +4,7 @@ to CARMEN logs, through the pure-Python `rosbags` reader.
 Scans are ``sensor_msgs/msg/LaserScan``: beam i at ``angle_min + i * angle_increment``; a range that
 is not finite or lies outside ``[range_min, range_max]`` (the ROS meaning of "no return") is written
 as ``nan``, which both log readers count as invalid; ``intensities`` become remissions (so
-``amplitude_lsb``) when there is one per beam. Odometry is ``nav_msgs/msg/Odometry`` or
+the scan's real-valued ``amplitude``) when there is one per beam. Odometry is ``nav_msgs/msg/Odometry`` or
 ``tf2_msgs/msg/TFMessage`` (the transform ODOM_FRAME -> BASE_FRAME); each message is one ODOM line
 and the log readers interpolate it at the scan stamps. The laser mounting comes from a static
 transform BASE_FRAME -> the scan's frame (``/tf_static``), or is given, else is zero.

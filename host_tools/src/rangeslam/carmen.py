@@ -18,8 +18,15 @@ ROBOTLASER1 angles are radians, beam i at ``start_angle + i * angular_resolution
 remissions) or n. FLASER covers 180 degrees from -90: increment 180/n degrees for an even n,
 180/(n-1) for an odd n. The *reference* pose of a scan is FLASER ``x y theta`` or ROBOTLASER1
 ``robot_x robot_y robot_theta`` (ground truth or a corrected pose: never an input to SLAM); its
-*odometry* is FLASER ``odom_*`` or the ODOM stream. Ignored: PARAM, SYNC, NEFF, TRUEPOS, RLASER,
-other upper-case message types, ``#`` comments, blank lines. Malformed lines are skipped and listed.
+*odometry* is FLASER ``odom_*`` or the ODOM stream. Ignored: PARAM (but ``robot_front_laser_max``),
+SYNC, NEFF, TRUEPOS, RLASER, other upper-case message types, ``#`` comments, blank lines. Malformed
+lines are skipped and listed. A stamp of exactly 0 on the first record of its stream (scans, ODOM)
+is a simulator's epoch, kept; later zeros are missing.
+
+Maximum range, as the C reader decides it (:attr:`CarmenScan.max_range`, 0 = none): the message's
+``max_range`` field when positive, else the last ``PARAM robot_front_laser_max``, else a no-return
+code found in the data (:func:`infer_no_return_code`). Readings at or beyond it are no return.
+Remissions stay real numbers in the log's own units.
 
 Writers (:func:`format_robotlaser1`, :func:`format_odom`) produce exactly the layout above.
 """
@@ -61,6 +68,7 @@ class CarmenScan:
     ranges: np.ndarray
     remissions: np.ndarray | None = None
     max_range: float = 0.0
+    max_range_source: str = "none"  # message | param | inferred | none
     reference: Pose | None = None
     own_odom: Pose | None = None
     laser_pose: Pose | None = None
@@ -133,15 +141,7 @@ class CarmenLog:
                           wrap_angle(poses[k, 2] + a * dth))
             return out, "stamps"
         for i, s in enumerate(self.scans):
-            after = s.odom_before  # index of the first ODOM line after the scan
-            next_before = self.scans[i + 1].odom_before if i + 1 < len(self.scans) else len(self.odom)
-            has_after = after < len(self.odom) and after < next_before
-            # Own fields that merely copy the ODOM line before the scan are stale: take the line after.
-            stale = (s.own_odom is not None and s.odom_before > 0
-                     and tuple(s.own_odom) == tuple(self.odom[s.odom_before - 1].pose))
-            if stale and has_after:
-                out[i] = self.odom[after].pose
-            elif s.own_odom is not None:
+            if s.own_odom is not None:
                 out[i] = s.own_odom
             elif s.odom_before > 0:
                 out[i] = self.odom[s.odom_before - 1].pose
@@ -183,9 +183,30 @@ def open_text(path: str | Path) -> IO[str]:
     return open(p, encoding="utf-8", errors="replace")
 
 
-def _stamp(tok: str) -> float | None:
+def _stamp(tok: str, first: bool = False) -> float | None:
     v = float(tok)
+    if v == 0.0 and first:
+        return 1e-6  # the C reader's 1 us: a simulator's epoch, not a missing stamp
     return v if math.isfinite(v) and 0.0 < v <= 1e12 else None
+
+
+# A largest range value repeated at least this often, and more than twice as often as all ranges
+# within 1 % below it, is a no-return code (SICK 81.91 m, a driver's max_range + 1), as in the C reader.
+_PILE_MIN = 10
+
+
+def infer_no_return_code(ranges: np.ndarray) -> float:
+    """The no-return code in the ranges of scans that declare no maximum range, or 0."""
+    r = ranges[np.isfinite(ranges) & (ranges > 0.0)].astype(np.float32)
+    if r.size == 0:
+        return 0.0
+    top = r.max()
+    at_top = int(np.count_nonzero(r == top))
+    # 1 cm bins, as the C reader's histogram counts them
+    bins = np.minimum(np.floor(r.astype(float) / 0.01), 39999)
+    lo, hi = math.floor(min(0.99 * float(top) / 0.01, 39999)), math.floor(min(float(top) / 0.01, 39999))
+    below = int(np.count_nonzero((bins >= lo) & (bins <= hi))) - at_top
+    return float(top) if at_top >= _PILE_MIN and at_top > 2 * below else 0.0
 
 
 def _ranges(toks: Sequence[str]) -> np.ndarray:
@@ -200,7 +221,7 @@ def _count(tok: str) -> int:
     return int(tok)
 
 
-def _parse_scan(toks: list[str]) -> tuple[str, dict] | tuple[str, str]:
+def _parse_scan(toks: list[str], first: bool = False) -> tuple[str, dict] | tuple[str, str]:
     """('scan', fields) or ('bad', reason)."""
     kw, nt = toks[0], len(toks)
     try:
@@ -216,7 +237,7 @@ def _parse_scan(toks: list[str]) -> tuple[str, dict] | tuple[str, str]:
             f = [float(t) for t in toks[n + 2:n + 9]]
             inc = math.pi / (n if n % 2 == 0 else n - 1)
             return "scan", {"kind": "FLASER", "ranges": _ranges(toks[2:n + 2]), "reference": tuple(f[0:3]),
-                                "own_odom": tuple(f[3:6]), "stamp": _stamp(toks[n + 8]), "angle_min": -math.pi / 2,
+                                "own_odom": tuple(f[3:6]), "stamp": _stamp(toks[n + 8], first), "angle_min": -math.pi / 2,
                                 "angle_increment": inc}
         robot = kw == "ROBOTLASER1"
         if nt < 10:
@@ -235,7 +256,9 @@ def _parse_scan(toks: list[str]) -> tuple[str, dict] | tuple[str, str]:
             return "bad", f"{kw} with no beam"
         cfg = [float(t) for t in toks[2:6]]
         fields: dict = {"kind": kw, "ranges": _ranges(toks[9:9 + n]), "angle_min": cfg[0], "angle_increment": cfg[2],
-                            "max_range": cfg[3], "stamp": _stamp(toks[nt - 3])}
+                            "max_range": cfg[3] if math.isfinite(cfg[3]) and cfg[3] > 0.0 else 0.0,
+                            "stamp": _stamp(toks[nt - 3], first)}
+        fields["max_range_source"] = "message" if fields["max_range"] > 0.0 else "none"
         if m:
             fields["remissions"] = np.array([float(t) for t in toks[10 + n:10 + n + m]], dtype=float)
         if robot:
@@ -263,14 +286,17 @@ def iter_messages(path: str | Path) -> Iterator[tuple[int, str, list[str]]]:
 def read_carmen(path: str | Path) -> CarmenLog:
     """Reads a whole CARMEN log. InputError when it cannot be read or holds no scan."""
     log = CarmenLog(path=Path(path), scans=[], odom=[])
+    param_max = 0.0
     for lineno, kw, toks in iter_messages(path):
         log.lines = lineno
         if kw == "FLASER" or kw == "ROBOTLASER1" or _RAWLASER.match(kw):
-            status, res = _parse_scan(toks)
+            status, res = _parse_scan(toks, first=not log.scans)
             if status == "bad":
                 log.skipped.append((lineno, str(res)))
                 continue
             assert isinstance(res, dict)
+            if not res.get("max_range") and param_max > 0.0:
+                res["max_range"], res["max_range_source"] = param_max, "param"
             log.scans.append(CarmenScan(index=len(log.scans), line=lineno, odom_before=len(log.odom), **res))
         elif kw == "ODOM":
             if len(toks) != 10:
@@ -279,7 +305,7 @@ def read_carmen(path: str | Path) -> CarmenLog:
             try:
                 x, y, th = (float(t) for t in toks[1:4])
                 [float(t) for t in toks[4:7]]
-                st = _stamp(toks[7])
+                st = _stamp(toks[7], first=not log.odom)
             except ValueError as exc:
                 log.skipped.append((lineno, f"ODOM: {exc}"))
                 continue
@@ -287,12 +313,24 @@ def read_carmen(path: str | Path) -> CarmenLog:
                 log.skipped.append((lineno, "ODOM pose is not finite"))
                 continue
             log.odom.append(OdomRecord(lineno, st, (x, y, th)))
+        elif kw == "PARAM" and len(toks) >= 3 and toks[1] == "robot_front_laser_max":
+            try:
+                v = float(toks[2])
+            except ValueError:
+                continue
+            if math.isfinite(v) and v > 0.0:
+                param_max = v
         elif kw in _IGNORED or _KEYWORD.match(kw):
             continue
         else:
             log.skipped.append((lineno, f"garbage: '{kw[:24]}' is not a message type"))
     if not log.scans:
         raise InputError(f"{path}: no usable scan (FLASER, ROBOTLASER1 or RAWLASER) in {log.lines} lines")
+    undeclared = [s for s in log.scans if s.max_range <= 0.0]
+    if undeclared:
+        code = infer_no_return_code(np.concatenate([s.ranges for s in undeclared]))
+        for s in undeclared if code > 0.0 else []:
+            s.max_range, s.max_range_source = code, "inferred"
     return log
 
 

@@ -28,10 +28,13 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
              params: Mapping[str, float] | None = None, seed: int | None = None,
              algorithm: int | None = None, fmt: str = "auto", repeat: int = 1,
              resolution: float | None = None, no_odom: bool = False, quiet: bool = True,
-             timeout: float | None = None) -> RunResult:
+             timeout: float | None = None, declared_max_range: float | None = None,
+             size_for_log: bool = False) -> RunResult:
     """Runs the core once (or `repeat` times for timing) and returns its figures.
 
-    Raises NativeError when the program fails (bad parameter, unreadable log, ...)."""
+    declared_max_range overrides the maximum range the log declares (-1: none); size_for_log sizes
+    the capacities from a pre-pass. Raises NativeError when the program fails (bad parameter,
+    unreadable log, scans refused for capacity: exit 3, ...)."""
     merged = dict(params or {})
     if seed is not None:
         merged["seed"] = float(seed)
@@ -50,6 +53,10 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
             args += ["--resolution", repr(float(resolution))]
         if no_odom:
             args.append("--no-odom")
+        if declared_max_range is not None:
+            args += ["--declared-max-range", repr(float(declared_max_range))]
+        if size_for_log:
+            args.append("--size-for-log")
         if quiet:
             args.append("--quiet")
         proc = run_native("rs_run", args, timeout=timeout)

@@ -32,7 +32,7 @@ typedef struct rs_range_filter_config {
     float min_range_m;             /* beams closer than this are dropped */
     float max_range_m;             /* beams farther than this are dropped */
     float voxel_filter_size_m;     /* 0 disables; one point kept per voxel (the first seen) */
-    float min_amplitude_lsb;       /* 0 disables; beams with amplitude below are dropped */
+    float min_amplitude;           /* 0 disables; beams with amplitude below are dropped (scan's units) */
     float flying_pixel_max_jump_m; /* 0 disables; mixed pixels between two surfaces are dropped */
 } rs_range_filter_config_t;
 

@@ -31,8 +31,10 @@ typedef struct rs_slam_stats {
     uint64_t scans_in;
     uint64_t scans_rejected;        /* whole scans refused (bad stamp, no valid beam, too long) */
     uint64_t scans_motion_filtered; /* accepted but not inserted (robot did not move enough) */
+    uint64_t scans_odometry_only;   /* accepted without a usable return: posed by odometry alone */
     uint64_t beams_in;
     uint64_t beams_invalid;         /* NaN, infinite, zero or negative range */
+    uint64_t beams_no_return;       /* at or beyond the scan's declared maximum range */
     uint64_t beams_out_of_range;    /* outside [min_range, max_range] */
     uint64_t beams_low_amplitude;
     uint64_t beams_flying_pixel;
@@ -45,6 +47,8 @@ typedef struct rs_slam_stats {
     uint32_t loop_closures_skipped; /* searches not run because the constraint pool was full */
     uint32_t optimizations;
     uint32_t capacity_errors;       /* scans refused with RS_ERR_CAPACITY */
+    uint64_t stored_points;         /* graph: filtered points kept (capacity.max_stored_points) */
+    uint32_t constraints;           /* graph: pose-graph constraints kept (capacity.max_constraints) */
     uint32_t map_tiles;             /* RBPF: tiles of the shared map pool (0 for the others) */
     uint32_t map_tiles_peak;        /* RBPF: most of them in use after any update */
     uint32_t particles_collapsed;   /* RBPF: particles made copies of the best for want of tiles */
@@ -79,9 +83,12 @@ rs_status_t rs_slam_init(rs_slam_t **out, const rs_config_t *cfg, void *arena, s
  * odom: the odometry pose at scan->stamp_us in the odometry frame, or NULL when the robot has
  * no odometry (the previous motion is then extrapolated at constant velocity).
  * FILLS *result when not NULL. Returns 1 when the scan was inserted as a node, 0 when it was
- * motion-filtered, or a negative error with the instance unchanged:
+ * motion-filtered or had fewer than 3 usable returns (then, with odometry and an earlier scan, its
+ * pose is the last scan's carried by the odometry delta, nothing is inserted, and it counts in
+ * scans_odometry_only), or a negative error with the instance unchanged:
  *   RS_ERR_TIME      stamp earlier than the previous scan's
- *   RS_ERR_BAD_INPUT no usable beam after filtering, or more beams than capacity.max_beams
+ *   RS_ERR_BAD_INPUT fewer than 3 usable beams after filtering and no odometry (or no scan
+ *                    before it), a non-finite odometry pose, or more beams than capacity.max_beams
  *   RS_ERR_CAPACITY  node, submap or constraint pool full (the map is frozen from then on)
  * Cost: local matching O(window cells x beams) plus, every optimize_every_n_nodes nodes, one
  * global optimisation (bounded by optimization_problem.max_num_iterations). */

@@ -56,9 +56,13 @@ typedef struct rs_pose2 {
  *
  * Beam i has angle angle_rad[i] when angle_rad is not NULL, otherwise
  * angle_min_rad + i * angle_increment_rad, in the sensor frame (x forward, y left).
- * A range that is NaN, infinite, zero or negative means "no return" and is dropped and counted.
- * amplitude_lsb may be NULL (the sensor reports no intensity); when present, the range filter's
- * amplitude threshold applies to it.
+ * "No return" is a range that is NaN, infinite, zero or negative, or, when the sensor declares
+ * its maximum range (max_range_m > 0), a range at or beyond it: many drivers and loggers write a
+ * missing return as maximum_range or maximum_range + 1. No-return beams are never hits; they are
+ * counted, and may clear free space (filter.missing_data_ray_length).
+ * amplitude may be NULL (the sensor reports no intensity); when present it is in the sensor's own
+ * units (raw counts for the drivers, the log's remission values for log readers), and the range
+ * filter's amplitude threshold (filter.min_amplitude) is in those same units.
  */
 typedef struct rs_scan {
     uint64_t stamp_us;
@@ -66,8 +70,9 @@ typedef struct rs_scan {
     float angle_min_rad;
     float angle_increment_rad;
     const float *range_m;
-    const float *angle_rad;        /* optional per-beam angles, NULL for a regular fan */
-    const uint16_t *amplitude_lsb; /* optional per-beam amplitude, NULL when absent */
+    const float *angle_rad; /* optional per-beam angles, NULL for a regular fan */
+    const float *amplitude; /* optional per-beam amplitude in the sensor's units, NULL when absent */
+    float max_range_m;      /* declared maximum range; 0 = not declared (every finite range is a hit) */
 } rs_scan_t;
 
 #define RS_PI 3.14159265358979323846

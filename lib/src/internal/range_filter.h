@@ -12,7 +12,8 @@ typedef struct rs_point2f {
 
 typedef struct rs_filter_counts {
     uint64_t beams_in;
-    uint64_t invalid;
+    uint64_t invalid;      /* NaN, infinite, zero or negative range */
+    uint64_t no_return;    /* at or beyond the scan's declared max_range_m */
     uint64_t out_of_range;
     uint64_t low_amplitude;
     uint64_t flying_pixel;

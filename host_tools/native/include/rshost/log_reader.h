@@ -23,8 +23,21 @@
  *   ODOM x y theta tv rv accel ts host logger_ts         (the odometry stream)
  *   Ignored: PARAM, SYNC, NEFF, TRUEPOS, RLASER, other upper-case message types (counted), `#`
  *   comments and blank lines.
- *   Remissions become amplitude_lsb = clamp(round(e * options.remission_scale), 0, 65535)
- *   (default scale 1: CARMEN remissions are the sensor's raw intensity counts); NaN or negative -> 0.
+ *   Remissions become scan.amplitude = e * options.remission_scale as real numbers in the log's own
+ *   units (default scale 1; loggers write raw counts or real-valued amplitudes alike); NaN or
+ *   negative -> 0.
+ *
+ * Maximum range and "no return" (scan.max_range_m; the range filter drops ranges at or beyond it
+ * as no return, never as walls):
+ *  - ROBOTLASER1 / RAWLASER: the message's maximum_range field, when positive;
+ *  - else (FLASER, or a field of 0) the last `PARAM robot_front_laser_max V` before the scan;
+ *  - else, for scans that declare nothing, the data is asked: a largest range value that repeats
+ *    exactly (>= 10 times, and more than twice as often as all ranges within 1 % below it) is the
+ *    sensor's no-return code (SICK 81.91 m, a driver's max_range + 1) and becomes their maximum,
+ *    with a warning; without such a pile a warning says every finite range is taken as a hit;
+ *  - options.declared_max_range_m > 0 overrides all of this, < 0 declares nothing and infers nothing;
+ *  - Hokuyo logs: 0 mm is their no return; nothing is declared.
+ *  stats say what was declared, inferred and how many readings are no return.
  *
  *  HOKUYO (the BreezySLAM / Mines ParisTech rover logs, exp1.dat): one scan per line,
  *   token 0 timestamp_us, tokens 2 and 3 left and right wheel encoder counts, tokens 24.. the
@@ -43,10 +56,8 @@
  *    in theta. A scan outside the ODOM stream's time span takes the nearest ODOM pose when it lies
  *    within options.odom_hold_max_us of it (counted in stats.scans_odom_held), else has_odom = 0.
  *  - LINE_ORDER: a scan takes the odometry fields of its own line when the format has them
- *    (FLASER odom_*), else the last ODOM line before it; none before it -> has_odom = 0. Own
- *    fields that are exactly the last ODOM line before the scan are a stale copy, not the
- *    odometry at the scan: then the first ODOM line after the scan (and before the next scan) is
- *    taken, when there is one (stats.scans_odom_after counts them).
+ *    (FLASER odom_*, Hokuyo encoders), else the last ODOM line before it; none before it ->
+ *    has_odom = 0.
  *  - AUTO (default): STAMPS when every ODOM stamp is present and strictly increasing, every scan
  *    stamp is present and strictly increasing, and every scan lies within the ODOM span (plus
  *    odom_hold_max_us); otherwise LINE_ORDER, and ONE warning says so, why, and how many lines.
@@ -95,6 +106,15 @@ typedef enum rs_log_time_policy {
     RS_LOG_TIME_LINE_ORDER = 2
 } rs_log_time_policy_t;
 
+/* Where a scan's maximum range comes from. */
+typedef enum rs_log_range_source {
+    RS_LOG_RANGE_NONE = 0,     /* nothing declared: every finite positive range is a hit */
+    RS_LOG_RANGE_MESSAGE = 1,  /* the message's own maximum_range field */
+    RS_LOG_RANGE_PARAM = 2,    /* PARAM robot_front_laser_max */
+    RS_LOG_RANGE_INFERRED = 3, /* the no-return code found in the data (see above) */
+    RS_LOG_RANGE_OPTION = 4    /* options.declared_max_range_m */
+} rs_log_range_source_t;
+
 typedef enum rs_log_message {
     RS_LOG_MSG_FLASER = 1,
     RS_LOG_MSG_ROBOTLASER1 = 2,
@@ -120,11 +140,13 @@ typedef struct rs_log_options {
     rs_log_warn_fn warn;         /* NULL -> one line on stderr per warning */
     void *warn_context;          /* passed to warn, BORROWED for the duration of rs_log_open() */
     uint32_t quiet;              /* non-zero: no warnings at all (stats still count) */
+    float declared_max_range_m;  /* 0: what the file declares (see above); > 0 overrides it for every
+                                    scan; < 0: nothing declared, nothing inferred */
 } rs_log_options_t;
 
 /* One scan as read. Everything is FILLED by rs_log_next(); the arrays are LENT (see below). */
 typedef struct rs_log_scan {
-    rs_scan_t scan;              /* range_m / amplitude_lsb: LENT until the next rs_log_next(),
+    rs_scan_t scan;              /* range_m / amplitude: LENT until the next rs_log_next(),
                                     rs_log_rewind() or rs_log_close(); angle_rad is NULL */
     rs_pose2_t odom;             /* odometry at scan.stamp_us (see the policy above) */
     uint32_t has_odom;
@@ -132,7 +154,8 @@ typedef struct rs_log_scan {
     uint32_t has_reference;
     rs_pose2_t sensor_offset;    /* laser pose in the robot frame: ROBOTLASER1 laser vs robot pose,
                                     HOKUYO (hokuyo_laser_offset_m, 0, 0), else identity */
-    float max_range_m;           /* declared by RAWLASER/ROBOTLASER1, else 0 (unknown) */
+    float max_range_m;           /* the scan's maximum range (also in scan.max_range_m), 0 = none */
+    rs_log_range_source_t max_range_source;
     rs_log_message_t message;
     uint32_t line_number;        /* 1-based line of the scan in the file */
     uint32_t scan_index;         /* 0-based index among the accepted scans */
@@ -158,10 +181,14 @@ typedef struct rs_log_stats {
     uint32_t odom_stamps_bad;         /* ODOM stamps missing, duplicated or going backwards */
     uint32_t scan_stamps_bad;         /* scan stamps missing, duplicated or going backwards */
     uint32_t scan_stamps_synthesised;
-    uint32_t scans_odom_after; /* LINE_ORDER: own fields were a stale copy; the next ODOM line was used */
     uint32_t scans_without_odom;
     uint32_t scans_odom_held;         /* STAMPS: outside the ODOM span, nearest pose taken */
     uint32_t max_beams_seen;
+    uint32_t scans_range_declared;    /* scans whose maximum range the file (or the option) declares */
+    float declared_max_range_min_m;   /* over those scans; 0 when none */
+    float declared_max_range_max_m;
+    float inferred_max_range_m;       /* the no-return code found in undeclared scans, 0 = none */
+    uint32_t no_return_ranges;        /* readings at or beyond their scan's maximum range */
     uint32_t stream_truncated;        /* 1 when compressed data ended early: lines before it are used */
     uint32_t warnings;                /* warnings emitted by rs_log_open() */
     uint32_t num_reported;            /* skipped lines listed below (the first RS_LOG_MAX_REPORTED) */

@@ -21,6 +21,9 @@ EPILOG = """examples:
 LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz) or a Hokuyo rover log. MAP.pgm gets a
 MAP.yaml beside it (ROS map_server). TRAJ has one `stamp x y theta` line per scan;
 TUM the same poses as `stamp x y z qx qy qz qw` (z = 0, rotation about z), what evo reads.
+A reading at or beyond the maximum range the log declares is "no return", never a wall
+(`rangeslam log-info LOG` shows what the log declares). Exit status 3: scans were refused because
+a capacity ran out; the message names the key and a value that fits (or use --size-for-log).
 `rs_run --list-keys` (in build/bin) lists every parameter with its bounds and default.
 """
 
@@ -41,6 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resolution", type=float, help="map resolution in metres (default: the submaps')")
     p.add_argument("--repeat", type=int, default=1, help="run N times and report the median time")
     p.add_argument("--no-odom", action="store_true", help="ignore the log's odometry")
+    p.add_argument("--declared-max-range", type=float, metavar="M",
+                   help="readings at or beyond M are no return, whatever the log declares (-1: none); "
+                        "by default the log's maximum_range / PARAM robot_front_laser_max is honoured")
+    p.add_argument("--size-for-log", action="store_true",
+                   help="size capacity.* from a pre-pass over the log (prints the sizes), then map")
     p.set_defaults(func=run)
 
 
@@ -71,7 +79,8 @@ def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> None:
     algorithm = ALGORITHMS[args.algorithm] if args.algorithm else None
     result = run_slam(args.log, map_out=args.map_out, traj_out=traj_out, params=params, seed=args.seed,
                       algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
-                      no_odom=args.no_odom, quiet=False)
+                      no_odom=args.no_odom, quiet=False, declared_max_range=args.declared_max_range,
+                      size_for_log=args.size_for_log)
     print(result.stdout, end="")
     if result.stderr:
         print(result.stderr, end="")

@@ -48,6 +48,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="cruise speed (default 0.45; robots here drive 0.3-0.6)")
     p.add_argument("--param", action="append", default=[], metavar="SECTION.NAME=VALUE",
                    help="override a model parameter (sections lidar, itof, odometry, planner; see meta.json)")
+    p.add_argument("--no-return", default="zero", choices=["zero", "max", "max+1"],
+                   help="how the log writes a beam without return: 0 (default), maximum_range, or "
+                        "maximum_range + 1, as many drivers do (the log declares maximum_range either way)")
+    p.add_argument("--amplitude-scale", type=float, default=1.0, metavar="S",
+                   help="write amplitudes times S (e.g. 0.001: real-valued remissions as other loggers write)")
     p.add_argument("--plot", action="store_true", help="also write overview.png (world, truth, odometry)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
     p.set_defaults(func=main)
@@ -61,6 +66,10 @@ def main(args: argparse.Namespace) -> int:
     if args.sensor not in simulate.SENSORS:
         raise InputError(f"unknown sensor '{args.sensor}' (choose from {', '.join(simulate.SENSORS)})")
     cfg.odometry.gyro = bool(args.gyro)
+    cfg.log_no_return = args.no_return
+    if not (args.amplitude_scale > 0.0):
+        raise InputError(f"--amplitude-scale must be positive, got {args.amplitude_scale}")
+    cfg.log_amplitude_scale = args.amplitude_scale
     if args.itof_fov is not None:
         cfg.itof.fov_deg = args.itof_fov
     if args.speed is not None:

@@ -45,7 +45,7 @@ KEYS: tuple[Key, ...] = (
     Key(12, "voxel_filter_size", "f32", 0, 1, 0.025000000000000001,
         "voxel edge for the scan point filter, 0 = off (m)"),
     Key(13, "filter.min_amplitude", "f32", 0, 65535, 0,
-        "beams with lower amplitude are dropped, 0 = off"),
+        "beams with lower amplitude are dropped, in the scan's own amplitude units, 0 = off"),
     Key(14, "filter.flying_pixel_max_jump", "f32", 0, 10, 0,
         "mixed-pixel rejection: max range step to both neighbours, 0 = off (m)"),
     Key(20, "motion_filter.max_time_seconds", "f32", 0, 3600, 5,

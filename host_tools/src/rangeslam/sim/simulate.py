@@ -39,6 +39,13 @@ class SimConfig:
     itof: ItofParams = field(default_factory=ItofParams)
     odometry: odometry.OdometryParams = field(default_factory=odometry.OdometryParams)
     planner: planner.PlannerParams = field(default_factory=planner.PlannerParams)
+    # How the log writes what the sensor model produced, as other loggers do: "no return" as 0,
+    # as maximum_range or as maximum_range + 1; amplitudes times a scale (real-valued when not 1).
+    log_no_return: str = "zero"
+    log_amplitude_scale: float = 1.0
+
+
+NO_RETURN_CODES = ("zero", "max", "max+1")
 
 
 @dataclass
@@ -224,6 +231,12 @@ def _write_log(path: Path, cfg: SimConfig, sp: LidarParams | ItofParams, stamps:
         lc = carmen.LaserConfig(carmen.LASER_TYPE["itof"], ip.start_angle_rad,
                                 ip.angle_increment_rad * (ip.columns - 1), ip.angle_increment_rad,
                                 ip.max_range_m, ip.sigma_floor_m, "{:.1f}")
+    if cfg.log_no_return not in NO_RETURN_CODES:
+        raise ValueError(f"log_no_return must be one of {', '.join(NO_RETURN_CODES)}")
+    code = {"zero": 0.0, "max": lc.max_range_m, "max+1": lc.max_range_m + 1.0}[cfg.log_no_return]
+    scale = float(cfg.log_amplitude_scale)
+    if scale != 1.0:
+        lc = dataclasses.replace(lc, remission_format="{:.6g}")
     lines = []
     k_odo = 0
     n_odo = len(odo.t)
@@ -234,7 +247,8 @@ def _write_log(path: Path, cfg: SimConfig, sp: LidarParams | ItofParams, stamps:
                                           START_STAMP_S + float(odo.t[k_odo])))
             k_odo += 1
         j = max(k_odo - 1, 0)
-        lines.append(carmen.robotlaser1_line(lc, scans.range_m[i], scans.amplitude[i], gt_pose[i],
+        ranges = np.where(scans.range_m[i] > 0.0, scans.range_m[i], code)
+        lines.append(carmen.robotlaser1_line(lc, ranges, scans.amplitude[i] * scale, gt_pose[i],
                                              float(odo.tv[j]), float(odo.rv[j]), START_STAMP_S + float(t)))
     while k_odo < n_odo:
         lines.append(carmen.odom_line(odo.pose[k_odo], odo.tv[k_odo], odo.rv[k_odo], odo.accel[k_odo],
