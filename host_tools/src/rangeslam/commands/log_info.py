@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..native import run_native
+from ..loginfo import log_info
 
 EPILOG = """examples:
   rangeslam log-info ../shared/data/radish/intel-noisy.log.gz
@@ -33,17 +33,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="take readings at or beyond M as no return (overrides the file; -1: none)")
     p.add_argument("--json", help="also write every figure to this JSON file")
     p.set_defaults(func=run)
-
-
-def log_info(log: str | Path, fmt: str = "auto", declared_max_range: float | None = None) -> dict[str, Any]:
-    """The reader's figures of one log (see rs_log_info --json), with its warnings."""
-    args = ["--json", "--format", fmt]
-    if declared_max_range is not None:
-        args += ["--declared-max-range", repr(float(declared_max_range))]
-    proc = run_native("rs_log_info", [*args, str(log)])
-    info: dict[str, Any] = json.loads(proc.stdout)
-    info["warnings"] = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    return info
 
 
 def _dist(d: dict[str, Any], unit: str) -> str:

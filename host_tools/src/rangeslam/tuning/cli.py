@@ -77,7 +77,7 @@ def build_transfer_parser() -> argparse.ArgumentParser:
 def _setup(args: argparse.Namespace):
     from .data import check_files, load_data
     from .runners import make_runner
-    from .space import load_space
+    from .space import load_space, resolve_data_bounds
 
     if args.budget < 1:
         raise InputError(f"--budget must be at least 1, got {args.budget}")
@@ -87,6 +87,12 @@ def _setup(args: argparse.Namespace):
     data = load_data(args.data, check_files=False)
     if args.metric:
         data.metric = args.metric
+    if space.from_data:
+        check_files(data)
+        space = resolve_data_bounds(space, [d.log for d in data.datasets])
+        for p in space.params:
+            if p.name in space.from_data:
+                print(f"{p.name}: range from the logs [{p.low:.6g}, {p.high:.6g}] (their own units)")
     runner = make_runner(args.runner, space, data, args.render_template)
     if getattr(runner, "needs_files", True):
         check_files(data)

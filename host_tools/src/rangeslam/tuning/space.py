@@ -3,6 +3,10 @@
 A space with `schema: external` tunes another system's parameters (through a command runner): its
 names are not checked against the core's schema, and `default:` per parameter gives the baseline.
 
+A bound may be the word `data` for the keys whose sensible range depends on the sensor's units
+and reach (DATA_BOUNDS): it is taken from the tuning logs (:func:`resolve_data_bounds`), so that
+`filter.min_amplitude` is searched in the logs' own amplitude units, whatever they are.
+
 The optimiser works on the unit cube. Log-scaled parameters are transformed (natural log) before the
 affine map to [0, 1]. An integer parameter v in [low, high] owns the cell [v - 0.5, v + 0.5] (in the
 transformed scale), so every integer gets the same share of the cube and rounding is exact.
@@ -70,6 +74,7 @@ class SearchSpace:
     source: str = ""
     external: bool = False  # parameters of another system, not the core's schema keys
     defaults: dict[str, float] = field(default_factory=dict)  # `default:` of the YAML, by name
+    from_data: dict[str, tuple[bool, bool]] = field(default_factory=dict)  # (low, high) to take from the logs
 
     @property
     def dim(self) -> int:
@@ -149,6 +154,49 @@ class SearchSpace:
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+#: keys whose bounds may be `data`, and how each bound is read from the logs' figures (loginfo):
+#: (low rule, high rule), each a function of the list of per-log infos.
+DATA_BOUNDS: dict[str, tuple[Any, Any]] = {
+    # up to the amplitude below which a quarter of some log's returns lie: never the whole scan
+    "filter.min_amplitude": (lambda infos: 0.0, lambda infos: min(i["amplitude"]["p25"] for i in infos)),
+    # from the median return to the farthest real one
+    "max_range": (lambda infos: max(i["range_m"]["p50"] for i in infos),
+                  lambda infos: min(i["range_m"]["max"] for i in infos)),
+    "min_range": (lambda infos: 0.0, lambda infos: min(i["range_m"]["p01"] for i in infos)),
+}
+
+
+def resolve_data_bounds(space: SearchSpace, logs: list[Path], info_of: Any = None) -> SearchSpace:
+    """The space with every `data` bound read from the logs (rs_log_info); InputError when a log
+    cannot supply it (e.g. no amplitudes for filter.min_amplitude). info_of: log -> info (tests)."""
+    if not space.from_data:
+        return space
+    if info_of is None:
+        from ..loginfo import log_info as info_of
+    infos = [info_of(log) for log in logs]
+    params = []
+    for p in space.params:
+        flags = space.from_data.get(p.name)
+        if flags is None:
+            params.append(p)
+            continue
+        if p.name == "filter.min_amplitude":
+            bare = [str(log) for log, i in zip(logs, infos) if not i["amplitude"].get("n")]
+            if bare:
+                raise InputError(f"{space.source}: {p.name} takes its range from the data, but "
+                                 f"{', '.join(bare)} holds no amplitudes")
+        elif not all(i["range_m"].get("n") for i in infos):
+            raise InputError(f"{space.source}: {p.name} takes its range from the data, but a log has no return")
+        lo_rule, hi_rule = DATA_BOUNDS[p.name]
+        low = float(lo_rule(infos)) if flags[0] else p.low
+        high = float(hi_rule(infos)) if flags[1] else p.high
+        q = Param(p.name, low, high, p.type, p.log)
+        validate_param(q, None, f"{space.source}: {p.name} (range from the data: [{low:.6g}, {high:.6g}])")
+        params.append(q)
+    return SearchSpace(params=params, name=space.name, fixed=dict(space.fixed), source=space.source,
+                       external=space.external, defaults=dict(space.defaults))
+
+
 def _as_bool(value: Any, where: str) -> bool:
     if isinstance(value, bool):
         return value
@@ -197,6 +245,7 @@ def space_from_mapping(doc: Any, source: str = "<space>",
     external = kind == "external"
     params: list[Param] = []
     defaults: dict[str, float] = {}
+    from_data: dict[str, tuple[bool, bool]] = {}
     for i, entry in enumerate(doc["parameters"]):
         where = f"{source}: parameters[{i}]"
         if not isinstance(entry, dict) or "name" not in entry:
@@ -208,10 +257,18 @@ def space_from_mapping(doc: Any, source: str = "<space>",
         for req in ("low", "high"):
             if req not in entry:
                 raise InputError(f"{where}: missing '{req}'")
-        p = Param(name=str(entry["name"]), low=_as_number(entry["low"], f"{where}: low"),
-                  high=_as_number(entry["high"], f"{where}: high"), type=str(entry.get("type", "real")),
+        flags = (entry["low"] == "data", entry["high"] == "data")
+        if any(flags) and (external or entry["name"] not in DATA_BOUNDS):
+            raise InputError(f"{where}: only {', '.join(DATA_BOUNDS)} may take a bound from the data")
+        key = schema.get(str(entry["name"]))
+        # a data bound stands at the schema's bound until the logs are read (resolve_data_bounds)
+        low = key.low if flags[0] and key else _as_number(entry["low"], f"{where}: low")
+        high = key.high if flags[1] and key else _as_number(entry["high"], f"{where}: high")
+        p = Param(name=str(entry["name"]), low=low, high=high, type=str(entry.get("type", "real")),
                   log=_as_bool(entry.get("log", False), where))
         validate_param(p, None if external else schema, where)
+        if any(flags):
+            from_data[p.name] = flags
         if p.name in {q.name for q in params}:
             raise InputError(f"{where}: listed twice")
         if "default" in entry:
@@ -247,7 +304,7 @@ def space_from_mapping(doc: Any, source: str = "<space>",
     if extra:
         raise InputError(f"{source}: unknown field(s) {', '.join(sorted(extra))}")
     return SearchSpace(params=params, name=str(doc.get("name", Path(source).stem)), fixed=fixed,
-                       source=source, external=external, defaults=defaults)
+                       source=source, external=external, defaults=defaults, from_data=from_data)
 
 
 def load_space(path: str | Path) -> SearchSpace:
