@@ -601,6 +601,15 @@ static void robotlaser(char *buf, size_t cap, const char *max_range, uint32_t n,
     snprintf(buf + w, cap - (size_t)w, " 0 0 0 0 0 0 0 0 0 0 0 %.3f host %.3f\n", stamp, stamp);
 }
 
+/* Opens p (which must succeed) and FILLS *st with its stats. */
+static rs_log_t *open_ok(const char *p, const rs_log_options_t *o, rs_log_stats_t *st)
+{
+    rs_log_t *log = NULL;
+    assert_int_equal(rs_log_open(&log, p, o, NULL), RS_OK);
+    rs_log_get_stats(log, st);
+    return log;
+}
+
 static void test_declared_max_range_and_no_return(void **state)
 {
     (void)state;
@@ -618,10 +627,8 @@ static void test_declared_max_range_and_no_return(void **state)
     const char *p = write_plain("declared.log", text);
     warn_log_t w = {0};
     rs_log_options_t o = opts_with(&w);
-    rs_log_t *log = NULL;
-    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
-    rs_log_get_stats(log, &st);
+    rs_log_t *log = open_ok(p, &o, &st);
     assert_int_equal(st.time_policy, RS_LOG_TIME_STAMPS); /* a 0 s epoch does not spoil the stamps */
     assert_int_equal(w.count, 0);
     assert_int_equal(st.scans_range_declared, 2);
@@ -638,8 +645,7 @@ static void test_declared_max_range_and_no_return(void **state)
 
     /* the caller can override what the file declares */
     o.declared_max_range_m = 20.0f;
-    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
-    rs_log_get_stats(log, &st);
+    log = open_ok(p, &o, &st);
     assert_int_equal(st.no_return_ranges, 0);
     assert_int_equal(rs_log_next(log, &s), 1);
     assert_int_equal(s.max_range_source, RS_LOG_RANGE_OPTION);
@@ -659,10 +665,8 @@ static void test_flaser_max_range_from_param_or_inferred(void **state)
     const char *p = write_plain("pile.log", text);
     warn_log_t w = {0};
     rs_log_options_t o = opts_with(&w);
-    rs_log_t *log = NULL;
-    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
     rs_log_stats_t st;
-    rs_log_get_stats(log, &st);
+    rs_log_t *log = open_ok(p, &o, &st);
     assert_float_equal(st.inferred_max_range_m, 81.91f, 1e-5);
     assert_int_equal(st.no_return_ranges, 6 * 180);
     assert_non_null(strstr(w.last, "no-return code"));
@@ -674,8 +678,7 @@ static void test_flaser_max_range_from_param_or_inferred(void **state)
     p = write_plain("param.log", text2);
     warn_log_t w2 = {0};
     o = opts_with(&w2);
-    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
-    rs_log_get_stats(log, &st);
+    log = open_ok(p, &o, &st);
     assert_float_equal(st.inferred_max_range_m, 0.0f, 0.0);
     assert_int_equal(st.scans_range_declared, 12);
     assert_int_equal(w2.count, 0);
@@ -696,8 +699,7 @@ static void test_flaser_max_range_from_param_or_inferred(void **state)
     p = write_plain("spread.log", text3);
     warn_log_t w3 = {0};
     o = opts_with(&w3);
-    assert_int_equal(rs_log_open(&log, p, &o, NULL), RS_OK);
-    rs_log_get_stats(log, &st);
+    log = open_ok(p, &o, &st);
     assert_float_equal(st.inferred_max_range_m, 0.0f, 0.0);
     assert_non_null(strstr(w3.last, "every finite range is taken as a hit"));
     rs_log_close(log);
