@@ -75,3 +75,13 @@ def test_eval_help_has_examples(capsys):
         main(["eval", "--help"])
     assert exc.value.code == 0
     assert "examples:" in capsys.readouterr().out
+
+
+def test_eval_takes_the_map_picture_and_finds_its_yaml(maps, capsys):
+    d, gt, slam, _ = maps
+    assert main(["eval", "--map", str(slam.with_suffix(".pgm")), "--gt", str(gt)]) == 0
+    assert "chamfer_mean_m:" in capsys.readouterr().out
+    lonely = d / "lonely.pgm"
+    lonely.write_bytes(slam.with_suffix(".pgm").read_bytes())
+    assert main(["eval", "--map", str(lonely), "--gt", str(gt)]) == 1
+    assert "no lonely.yaml beside it" in capsys.readouterr().err

@@ -37,9 +37,19 @@ class MapYaml:
     source: str = ""
 
 
+IMAGE_SUFFIXES = (".pgm", ".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
 def read_yaml(path: str | Path) -> MapYaml:
     """Reads and checks a map YAML; every problem is an InputError naming it."""
     p = Path(path)
+    if p.suffix.lower() in IMAGE_SUFFIXES:
+        # the picture alone has no resolution or origin: take the YAML beside it, as map_server pairs them
+        beside = p.with_suffix(".yaml")
+        if not beside.is_file():
+            raise InputError(f"{p} is the map's picture; give its map_server YAML (resolution, origin): "
+                             f"no {beside.name} beside it")
+        p = beside
     if not p.is_file():
         raise InputError(f"map file not found: {p} does not exist")
     try:
