@@ -92,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
     bar = None
     if not args.quiet:
         from tqdm import tqdm
-        bar = tqdm(desc="import-bag", unit="msg", file=sys.stderr, leave=False)
+        # disable=None: a bar on a terminal only, never frames in a captured or redirected stderr
+        bar = tqdm(desc="import-bag", unit="msg", file=sys.stderr, leave=False, disable=None)
     try:
         with (gzip.open(tmp, "wt", encoding="utf-8", compresslevel=6) if out.name.endswith(".gz")
               else open(tmp, "w", encoding="utf-8")) as fh:
