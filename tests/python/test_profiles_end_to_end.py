@@ -6,9 +6,9 @@ that log over the board's default profile with a tiny budget, push the tuned fil
 `push-profile --verify` to rangeslamd over its pty while it waits between scans, read it back with
 `get-profile`, and check that every tuned parameter is, bit for bit as a float32, what the device
 runs. The map rangeslamd builds after the switch equals, byte for byte, the map of a rangeslamd
-booted on the stored profile over the same scans; against `rangeslam run --profile` over the same
-scans it agrees on 99+ % of the cells only (see the comment there). A second test shows that the
-check catches a writer that drops one parameter.
+booted on the stored profile over the same scans, and the map of `rangeslam run --profile` over
+the same capture (rs_run reads a capture through the same LD06 driver parser). A second test
+shows that these checks catch a writer that drops one parameter.
 """
 
 from __future__ import annotations
@@ -148,6 +148,33 @@ def push_and_read_back(tmp: Path, cap: Path, tuned: Path, capsys) -> tuple[Daemo
     return d, device, res
 
 
+def run_map_of_capture(cap: Path, profile: Path, out: Path, *extra: str) -> Path:
+    """`rangeslam run --profile` over an LD06 capture; returns the map."""
+    _cli("run", "--log", str(cap), "--profile", str(profile), *extra, "--map-out", str(out / "map.pgm"))
+    return out / "map.pgm"
+
+
+def same_map(device_map: dict, run_pgm: Path) -> bool:
+    """The device's map equals rs_run's bit for bit. rs_run pads its raster by 10 unknown cells and
+    rangeslamd by 4: the device's map must be rs_run's window without 6 cells each side, those cells
+    unknown, and the origins 6 cells apart."""
+    dev_pgm = Path(device_map["path"])
+    dev, run = read_pgm(dev_pgm)[0], read_pgm(run_pgm)[0]
+    pad = 6
+    if run.shape != (dev.shape[0] + 2 * pad, dev.shape[1] + 2 * pad):
+        return False
+    margin = run.copy()
+    margin[pad:-pad, pad:-pad] = 205
+    res = device_map["resolution"]
+
+    def origin(pgm: Path) -> np.ndarray:
+        line = next(ln for ln in pgm.with_suffix(".yaml").read_text().splitlines() if ln.startswith("origin:"))
+        return np.array(yaml.safe_load(line.split(":", 1)[1])[:2])
+
+    return (np.array_equal(run[pad:-pad, pad:-pad], dev) and bool((margin == 205).all())
+            and np.allclose(origin(dev_pgm) - origin(run_pgm), pad * res, atol=1e-6))
+
+
 def test_tuned_profile_runs_on_the_device_and_maps_as_rangeslam_run(logs, tmp_path: Path, capsys) -> None:
     tuned, best = tune(logs, tmp_path)
     prof = ptext.read_profile(tuned)
@@ -182,24 +209,12 @@ def test_tuned_profile_runs_on_the_device_and_maps_as_rangeslam_run(logs, tmp_pa
 
     assert origin(booted) == origin(after)
 
-    # The same scans through `rangeslam run --profile tuned.yaml`: the decoded log from the switch on.
-    lines = logs["carmen"].read_text().splitlines(keepends=True)
-    scans = [ln for ln in lines if ln.startswith(("ROBOTLASER1", "FLASER"))]
-    after_log = tmp_path / "after_switch.carmen"
-    after_log.write_text("".join(scans[WAIT_AT:]))
-    _cli("run", "--log", str(after_log), "--profile", str(tuned), "--no-odom", "--map-out",
-         str(tmp_path / "run" / "map.pgm"))
-    dev_map, run_map = read_pgm(Path(after["path"]))[0], read_pgm(tmp_path / "run" / "map.pgm")[0]
-    # rs_run pads its raster by 10 cells, rangeslamd by 4: compare the device's window of rs_run's map
-    pad_y, pad_x = ((np.array(run_map.shape) - np.array(dev_map.shape)) // 2).tolist()
-    window = run_map[pad_y: pad_y + dev_map.shape[0], pad_x: pad_x + dev_map.shape[1]]
-    same = float((window == dev_map).mean()) if window.shape == dev_map.shape else 0.0
-    print(f"map after the switch: device {dev_map.shape}, rangeslam run {run_map.shape}, "
-          f"{100 * same:.2f} % of cells equal")
-    # Not bit for bit: rangeslamd gets the LD06 parser's per-beam angles, while the CARMEN log that
-    # `rangeslam run` reads holds the same beams resampled onto a regular fan (rs_decode), so the two
-    # runs see slightly different scans. What is equal is the configuration (checked above).
-    assert window.shape == dev_map.shape and same > 0.9
+    # The same scans through `rangeslam run --profile tuned.yaml`: rs_run reads the tail capture
+    # through the LD06 driver parser, as rangeslamd does, so both map the same rs_scan_t.
+    run_pgm = run_map_of_capture(tail_cap, tuned, tmp_path / "run")
+    assert same_map(after, run_pgm), "rangeslam run --profile tuned.yaml maps the scans after the switch otherwise"
+    print(f"map after the switch: device {after['width']}x{after['height']} cells equal, bit for bit, "
+          f"to rangeslam run --profile {tuned.name} over the same capture")
 
 
 def test_the_check_fails_when_the_writer_drops_a_parameter(logs, tmp_path: Path, capsys, monkeypatch) -> None:
@@ -219,6 +234,17 @@ def test_the_check_fails_when_the_writer_drops_a_parameter(logs, tmp_path: Path,
     with pytest.raises(AssertionError, match="tuned but not written to tuned.yaml: max_range"):
         check_device_runs_the_tuned_profile(best, tuned, device)
     assert d.of("map")[-1]["max_range"] == pytest.approx(12.0)  # the board's, not the tuned value
+    # and the map check fails: the device's map after the switch is not that of the tuned parameters
+    _, after = d.of("map")
+    tail_cap = tail_capture(logs, tmp_path)
+    tuned_pgm = run_map_of_capture(tail_cap, tuned, tmp_path / "run", "--set", f"max_range={best['max_range']!r}")
+    assert not same_map(after, tuned_pgm)
+    # while the file as (wrongly) written, on the board's defaults, gives the device's map: the check
+    # fails for the dropped parameter alone
+    board = ptext.read_profile(BOARD).params
+    as_written = run_map_of_capture(tail_cap, tuned, tmp_path / "run_as_written", "--set",
+                                    f"max_range={board['max_range']!r}")
+    assert same_map(after, as_written)
 
 
 def test_verify_compares_parameters_not_only_bytes(tmp_path: Path, monkeypatch) -> None:

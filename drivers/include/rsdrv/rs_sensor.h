@@ -55,6 +55,19 @@ extern const rs_sensor_desc_t *const rs_sensors[];
 /* Looks a sensor up by name; NULL when unknown. O(number of sensors). */
 const rs_sensor_desc_t *rs_sensor_find(const char *name);
 
+/* Receives each scan rs_sensor_feed_unit() completes; the scan BORROWS the parser's buffers
+ * for the call. */
+typedef void (*rs_scan_fn)(void *ctx, const rs_scan_t *scan);
+
+/*
+ * Feeds one received unit (stamped stamp_us) to the parser `state` of sensor d, calling
+ * on_scan for every scan it completes, until the unit is used up. Every host of a parser runs
+ * this one loop (rangeslamd, rs_run on a capture), so they assemble the same scans from the
+ * same bytes. Returns RS_OK or the first negative error of feed(). O(len) plus on_scan.
+ */
+rs_status_t rs_sensor_feed_unit(const rs_sensor_desc_t *d, void *state, rs_unit_t unit, const uint8_t *data,
+                                size_t len, uint64_t stamp_us, rs_scan_fn on_scan, void *ctx);
+
 #ifdef __cplusplus
 }
 #endif

@@ -26,3 +26,27 @@ const rs_sensor_desc_t *rs_sensor_find(const char *name)
     }
     return NULL;
 }
+
+rs_status_t rs_sensor_feed_unit(const rs_sensor_desc_t *d, void *state, rs_unit_t unit, const uint8_t *data,
+                                size_t len, uint64_t stamp_us, rs_scan_fn on_scan, void *ctx)
+{
+    RS_VERIFY(d != NULL && state != NULL && (data != NULL || len == 0), RS_ERR_INVALID_ARG);
+    while (len > 0) {
+        size_t used = 0;
+        rs_status_t st = d->feed(state, unit, data, len, stamp_us, &used);
+        if (st < 0) {
+            return st;
+        }
+        if (st == 1 && on_scan != NULL) {
+            rs_scan_t scan;
+            d->get_scan(state, &scan);
+            on_scan(ctx, &scan);
+        }
+        data += used;
+        len -= used;
+        if (used == 0 && st != 1) {
+            break; /* a parser that takes nothing more from this unit */
+        }
+    }
+    return RS_OK;
+}

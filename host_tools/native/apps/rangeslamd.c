@@ -218,26 +218,11 @@ static void on_scan(runtime_t *rt, const rs_scan_t *scan)
     fflush(stdout);
 }
 
+static void on_parsed(void *ctx, const rs_scan_t *scan) { on_scan((runtime_t *)ctx, scan); }
+
 static rs_status_t feed_bytes(runtime_t *rt, const uint8_t *data, size_t len, uint64_t stamp_us)
 {
-    while (len > 0) {
-        size_t used = 0;
-        rs_status_t st = rt->sensor->feed(rt->parser, rt->sensor->unit, data, len, stamp_us, &used);
-        if (st < 0) {
-            return st;
-        }
-        if (st == 1) {
-            rs_scan_t scan;
-            rt->sensor->get_scan(rt->parser, &scan);
-            on_scan(rt, &scan);
-        }
-        data += used;
-        len -= used;
-        if (used == 0 && st != 1) {
-            break;
-        }
-    }
-    return RS_OK;
+    return rs_sensor_feed_unit(rt->sensor, rt->parser, rt->sensor->unit, data, len, stamp_us, on_parsed, rt);
 }
 
 typedef struct emit_ctx {

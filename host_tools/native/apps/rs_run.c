@@ -4,8 +4,11 @@
  *
  *   rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt] [--json FILE]
  *          [--format auto|carmen|hokuyo] [--resolution M] [--repeat N] [--no-odom] [--quiet]
- *          [--declared-max-range M] [--size-for-log]
+ *          [--declared-max-range M] [--size-for-log] [--sensor NAME]
  *   rs_run --list-keys
+ *
+ * LOG is a CARMEN or Hokuyo log (rshost/log_reader.h) or a capture (.cap), which is read through
+ * the sensor's driver parser exactly as rangeslamd reads it (rshost/capture_source.h).
  *
  * Exit status: 0; 1 an error (unreadable log, unwritable output); 2 bad arguments; 3 scans were
  * refused because a capacity ran out (the message names the key, its value and what would fit).
@@ -19,6 +22,7 @@
 
 #include "rangeslam/rs_config.h"
 #include "rangeslam/rs_slam.h"
+#include "rshost/capture_source.h"
 #include "rshost/log_reader.h"
 
 typedef struct loaded_scan {
@@ -29,6 +33,7 @@ typedef struct loaded_scan {
 
 typedef struct options {
     const char *log;
+    const char *sensor; /* driver parser for a capture; NULL: detected */
     const char *map_out;
     const char *traj_out;
     const char *json_out;
@@ -49,6 +54,7 @@ static void usage(FILE *f)
             "              [--no-odom] [--quiet] [--declared-max-range M] [--size-for-log]\n"
             "  --declared-max-range M  readings at or beyond M are no return (overrides the log; -1: none)\n"
             "  --size-for-log          size capacity.* from a pre-pass over the log, then map with them\n"
+            "  --sensor NAME           driver parser of a capture LOG (default: the one that decodes it)\n"
             "exit status: 0 ok, 1 error, 2 bad arguments, 3 scans refused for capacity\n"
             "       rs_run --list-keys      print the parameter schema (id name type min max default doc)\n");
 }
@@ -113,37 +119,40 @@ static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out,
     lo.max_beams = max_beams;
     lo.quiet = o->quiet;
     lo.declared_max_range_m = o->declared_max_range_m;
-    rs_log_t *log = NULL;
+    rs_scan_source_t *log = NULL; /* a log, or a capture through the device's parser */
     rs_log_error_t err;
-    rs_status_t st = rs_log_open(&log, o->log, &lo, &err);
+    memset(&err, 0, sizeof err);
+    rs_status_t st = rs_scan_source_open(&log, o->log, o->sensor, &lo, &err);
     if (st != RS_OK) {
         fprintf(stderr, "rs_run: %s\n", err.message[0] ? err.message : rs_strerror(st));
         return -1;
     }
-    rs_log_get_stats(log, stats);
+    rs_scan_source_get_stats(log, stats);
     uint32_t cap = stats->scans, n = 0;
     loaded_scan_t *scans = calloc(cap ? cap : 1, sizeof *scans);
     if (scans == NULL) {
-        rs_log_close(log);
+        rs_scan_source_close(log);
         return -1;
     }
     rs_log_scan_t ls;
-    while ((st = rs_log_next(log, &ls)) == 1 && n < cap) {
+    while ((st = rs_scan_source_next(log, &ls)) == 1 && n < cap) {
         loaded_scan_t *d = &scans[n];
         d->scan = ls.scan;
         size_t nb = ls.scan.num_beams;
         float *r = malloc(sizeof(float) * (nb ? nb : 1));
         float *a = ls.scan.amplitude ? malloc(sizeof(float) * (nb ? nb : 1)) : NULL;
-        if (r == NULL || (ls.scan.amplitude && a == NULL)) {
+        float *g = ls.scan.angle_rad ? malloc(sizeof(float) * (nb ? nb : 1)) : NULL; /* a capture's */
+        if (r == NULL || (ls.scan.amplitude && a == NULL) || (ls.scan.angle_rad && g == NULL)) {
             fprintf(stderr, "rs_run: out of memory\n");
-            rs_log_close(log);
+            rs_scan_source_close(log);
             return -1;
         }
         memcpy(r, ls.scan.range_m, sizeof(float) * nb);
         if (a) memcpy(a, ls.scan.amplitude, sizeof(float) * nb);
+        if (g) memcpy(g, ls.scan.angle_rad, sizeof(float) * nb);
         d->scan.range_m = r;
         d->scan.amplitude = a;
-        d->scan.angle_rad = NULL;
+        d->scan.angle_rad = g;
         /* Odometry of the sensor: the core tracks the laser frame. */
         rs_pose2_t off = ls.sensor_offset;
         double c = cos(ls.odom.yaw_rad), s = sin(ls.odom.yaw_rad);
@@ -154,11 +163,11 @@ static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out,
         ++n;
     }
     if (st < 0) {
-        fprintf(stderr, "rs_run: %s\n", rs_log_last_error(log));
-        rs_log_close(log);
+        fprintf(stderr, "rs_run: %s\n", rs_scan_source_last_error(log));
+        rs_scan_source_close(log);
         return -1;
     }
-    rs_log_close(log);
+    rs_scan_source_close(log);
     *out = scans;
     *count = n;
     return 0;
@@ -407,6 +416,7 @@ int main(int argc, char **argv)
         }
         ++i;
         if (!strcmp(a, "--log")) o.log = v;
+        else if (!strcmp(a, "--sensor")) o.sensor = v;
         else if (!strcmp(a, "--map-out")) o.map_out = v;
         else if (!strcmp(a, "--traj-out")) o.traj_out = v;
         else if (!strcmp(a, "--json")) o.json_out = v;
