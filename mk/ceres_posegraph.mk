@@ -9,7 +9,7 @@ CERES_PG_CXXFLAGS := -std=c++17 $(OPT) $(SAN) -Wall -Wextra -Werror -ffp-contrac
 	-I$(ROOT) -Ilib/include -Ihost_tools/native/include -isystem /usr/include/eigen3
 CERES_PG_LDLIBS := -lceres -lglog -lgflags -lpthread
 CERES_PG_BIN := $(BUILD)/bin/ceres_pgsolve
-PGSOLVE_BIN := $(BUILD)/bin/rs_pgsolve
+PGSOLVE_BIN := $(BUILD)/bin/rs_pgo
 
 HOST_PROGRAMS += $(CERES_PG_BIN)
 TEST_TARGETS += test-pgsolve-ceres
@@ -32,7 +32,7 @@ $(CERES_PG_BIN): $(BUILD)/obj/ceres_pg/$(CERES_PG_DIR)/ceres_pgsolve_main.o $(CE
 PGSOLVE_ENV := RANGESLAM_BIN_DIR=$(abspath $(BUILD)/bin)
 
 .PHONY: ceres-pgsolve test-pgsolve test-pgsolve-ceres bench-solver
-ceres-pgsolve: $(CERES_PG_BIN) $(PGSOLVE_BIN) ## build rs_pgsolve and its Ceres cross-check ceres_pgsolve
+ceres-pgsolve: $(CERES_PG_BIN) $(PGSOLVE_BIN) ## build rs_pgo and its Ceres cross-check ceres_pgsolve
 
 test-pgsolve: $(BUILD)/tests/test_pgsolve ## run the solver's CMocka tests only
 	@$(BUILD)/tests/test_pgsolve

@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "docs" / "examples" / "minimal_slam.c"
-PROGRAMS = ("rs_run", "rs_log_info", "rs_pgsolve", "rangeslamd")
+PROGRAMS = ("rs_run", "rs_log_info", "rs_pgo", "rangeslamd")
 HEADERS = ("rs_slam.h", "rs_config.h", "rs_types.h", "rs_pgsolve.h")
 
 
@@ -54,7 +54,7 @@ def test_layout(prefix: Path) -> None:
     for h in HEADERS:
         assert (prefix / "include" / "rangeslam" / h).is_file(), h
     assert sorted(p.name for p in (prefix / "bin").iterdir()) == sorted(
-        ["rangeslamd", "rs_decode", "rs_emulate", "rs_log_info", "rs_pgsolve", "rs_profile_tool",
+        ["rangeslamd", "rs_decode", "rs_emulate", "rs_log_info", "rs_pgo", "rs_profile_tool",
          "rs_record", "rs_run"])
     soname = subprocess.run(["objdump", "-p", str(real[0])], capture_output=True, text=True,
                             check=True).stdout

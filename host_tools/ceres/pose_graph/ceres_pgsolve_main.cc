@@ -1,4 +1,4 @@
-// ceres_pgsolve — the Ceres cross-check of rs_pgsolve: same input files (same reader), same
+// ceres_pgsolve — the Ceres cross-check of rs_pgo (the core's rs_pgsolve): same input files (same reader), same
 // residual, same loss, same options; prints the same "key: value" lines.
 
 #include <algorithm>
@@ -22,9 +22,9 @@ const char kUsage[] =
     "                     [--out FILE.g2o] [--verbose]\n"
     "\n"
     "Solves the pose graph in FILE with Ceres (Levenberg-Marquardt, SPARSE_NORMAL_CHOLESKY, one\n"
-    "thread) from its vertices as initial guess, with the residual and Huber loss of rs_pgsolve,\n"
-    "and prints the same figures as rs_pgsolve. The wall time is problem construction + Solve.\n"
-    "Options as rs_pgsolve's (defaults: 100 iterations, tolerances 1e-12 / 1e-10 / 1e-12);\n"
+    "thread) from its vertices as initial guess, with the residual and Huber loss of rs_pgo,\n"
+    "and prints the same figures as rs_pgo. The wall time is problem construction + Solve.\n"
+    "Options as rs_pgo's (defaults: 100 iterations, tolerances 1e-12 / 1e-10 / 1e-12);\n"
     "--verbose adds Ceres's brief report.\n"
     "\n"
     "example:\n"

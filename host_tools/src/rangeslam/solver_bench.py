@@ -1,4 +1,4 @@
-"""The core's pose-graph solver (rs_pgsolve) against Ceres (ceres_pgsolve) on the shared benchmarks.
+"""The core's pose-graph solver (rs_pgsolve.h, run by rs_pgo) against Ceres (ceres_pgsolve) on the shared benchmarks.
 
 Both programs read the same file with the same reader, start from the same initial guess (the
 file's vertices), hold the same pose, run the same iteration limit and tolerances and print the
@@ -19,7 +19,7 @@ from .native import run_native, shared_data
 
 GRAPHS: tuple[str, ...] = ("intel.g2o", "intel.toro.graph", "csail.toro.graph", "w100.graph")
 REL_TOL = 1e-4
-CORE, CERES = "rs_pgsolve", "ceres_pgsolve"
+CORE, CERES = "rs_pgo", "ceres_pgsolve"
 
 EPILOG = """examples:
   python -m rangeslam.solver_bench check                 core vs Ceres final costs, exit 1 on mismatch
@@ -47,7 +47,7 @@ class SolverRun:
 
 
 def parse_output(text: str) -> dict[str, str]:
-    """The "key: value" lines of rs_pgsolve / ceres_pgsolve as a dict (first colon splits)."""
+    """The "key: value" lines of rs_pgo / ceres_pgsolve as a dict (first colon splits)."""
     fields: dict[str, str] = {}
     for line in text.splitlines():
         key, sep, value = line.partition(":")

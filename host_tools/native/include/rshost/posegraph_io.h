@@ -1,5 +1,5 @@
 /*
- * rshost — reading and writing 2D pose graphs (g2o and TORO text formats) for rs_pgsolve.
+ * rshost — reading and writing 2D pose graphs (g2o and TORO text formats) for rs_pgo and ceres_pgsolve.
  *
  * Host code (uses the heap and stdio). One record per line, fields separated by blanks:
  *   g2o:  VERTEX_SE2 id x y theta

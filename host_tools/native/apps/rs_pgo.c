@@ -1,5 +1,5 @@
-/* rs_pgsolve — optimise a g2o / TORO pose graph with the core's solver and print its figures.
- * The output ("key: value" lines) is the same as ceres_pgsolve's, so the two compare line by line. */
+/* rs_pgo — pose-graph optimisation: optimise a g2o / TORO pose graph with the core's solver
+ * (lib: rs_pgsolve.h) and print its figures. The output ("key: value" lines) is the same as ceres_pgsolve's, so the two compare line by line. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -11,9 +11,9 @@
 #include "rshost/posegraph_io.h"
 
 static const char *usage =
-    "usage: rs_pgsolve FILE [--format auto|g2o|toro] [--iterations N] [--huber S]\n"
-    "                  [--robust loops|all] [--ftol X] [--gtol X] [--ptol X] [--fill N]\n"
-    "                  [--repeat N] [--out FILE.g2o]\n"
+    "usage: rs_pgo FILE [--format auto|g2o|toro] [--iterations N] [--huber S]\n"
+    "              [--robust loops|all] [--ftol X] [--gtol X] [--ptol X] [--fill N]\n"
+    "              [--repeat N] [--out FILE.g2o]\n"
     "\n"
     "Optimises the pose graph in FILE (g2o VERTEX_SE2/EDGE_SE2 or TORO VERTEX2/EDGE2) from its\n"
     "vertices as initial guess, holding the first vertex (or g2o FIX) constant, and prints the\n"
@@ -28,11 +28,11 @@ static const char *usage =
     "  --out FILE.g2o  write the optimised graph\n"
     "\n"
     "example:\n"
-    "  rs_pgsolve ../shared/data/posegraphs/intel.g2o --iterations 100 --repeat 3 --out /tmp/i.g2o\n";
+    "  rs_pgo ../shared/data/posegraphs/intel.g2o --iterations 100 --repeat 3 --out /tmp/i.g2o\n";
 
 static int die(const char *msg, const char *arg)
 {
-    fprintf(stderr, "rs_pgsolve: %s%s%s\n", msg, arg ? " " : "", arg ? arg : "");
+    fprintf(stderr, "rs_pgo: %s%s%s\n", msg, arg ? " " : "", arg ? arg : "");
     return 2;
 }
 
@@ -166,7 +166,7 @@ int main(int argc, char **argv)
             break;
         }
         if (st != RS_OK) {
-            fprintf(stderr, "rs_pgsolve: %s: solve failed: %s\n", path, rs_strerror(st));
+            fprintf(stderr, "rs_pgo: %s: solve failed: %s\n", path, rs_strerror(st));
             return 1;
         }
     }
