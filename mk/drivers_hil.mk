@@ -53,7 +53,7 @@ FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_FLAGS := -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -std=c11 \
 	-Ilib/include -Idrivers/include
 FUZZ_PROTO := $(sort $(wildcard drivers/src/proto/*.c))
-FUZZ_SENSORS := ld06 rplidar rplidar-express ydlidar-x4 itof tf03 canscan
+FUZZ_SENSORS := ld06 rplidar rplidar_express ydlidar_x4 itof tf03_can canscan
 FUZZERS := $(FUZZ_SENSORS:%=$(FUZZ_DIR)/fuzz_%) $(FUZZ_DIR)/fuzz_capture $(FUZZ_DIR)/fuzz_candump
 
 $(FUZZ_DIR)/fuzz_capture $(FUZZ_DIR)/fuzz_candump: $(FUZZ_DIR)/fuzz_%: drivers/fuzz/fuzz_%.c $(FUZZ_PROTO) $(DRIVERS_HDRS)

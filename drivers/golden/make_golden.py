@@ -170,9 +170,9 @@ def main():
     sets = [
         ("ld06", "ld06", 0, ld06(), 3, 1, 24, 1),
         ("rplidar", "rplidar", 0, rplidar_std(), 6, 1, 4, 0),
-        ("rplidar_express", "rplidar-express", 0, rplidar_exp(), 3, 1, 48, 1),
-        ("ydlidar", "ydlidar-x4", 0, ydlidar(), 4, 1, 7, 1),
-        ("tf03", "tf03", 1, tf03(), 3, 3, 1, 0),
+        ("rplidar_express", "rplidar_express", 0, rplidar_exp(), 3, 1, 48, 1),
+        ("ydlidar", "ydlidar_x4", 0, ydlidar(), 4, 1, 7, 1),
+        ("tf03", "tf03_can", 1, tf03(), 3, 3, 1, 0),
         ("canscan", "canscan", 1, canscan()[0], 1, 1, 20, 0),
         ("itof", "itof", 2, itof(), 1, 1, 8, 1),
     ]

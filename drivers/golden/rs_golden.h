@@ -104,9 +104,9 @@ static const uint16_t golden_itof_units[4] = {64, 64, 64, 48};
 static const rs_golden_t rs_goldens[] = {
     {"ld06", "ld06", 0, golden_ld06_bytes, sizeof golden_ld06_bytes, golden_ld06_units, 3, 3, 1, 24, 1},
     {"rplidar", "rplidar", 0, golden_rplidar_bytes, sizeof golden_rplidar_bytes, golden_rplidar_units, 7, 6, 1, 4, 0},
-    {"rplidar_express", "rplidar-express", 0, golden_rplidar_express_bytes, sizeof golden_rplidar_express_bytes, golden_rplidar_express_units, 4, 3, 1, 48, 1},
-    {"ydlidar", "ydlidar-x4", 0, golden_ydlidar_bytes, sizeof golden_ydlidar_bytes, golden_ydlidar_units, 4, 4, 1, 7, 1},
-    {"tf03", "tf03", 1, golden_tf03_bytes, sizeof golden_tf03_bytes, golden_tf03_units, 4, 3, 3, 1, 0},
+    {"rplidar_express", "rplidar_express", 0, golden_rplidar_express_bytes, sizeof golden_rplidar_express_bytes, golden_rplidar_express_units, 4, 3, 1, 48, 1},
+    {"ydlidar", "ydlidar_x4", 0, golden_ydlidar_bytes, sizeof golden_ydlidar_bytes, golden_ydlidar_units, 4, 4, 1, 7, 1},
+    {"tf03", "tf03_can", 1, golden_tf03_bytes, sizeof golden_tf03_bytes, golden_tf03_units, 4, 3, 3, 1, 0},
     {"canscan", "canscan", 1, golden_canscan_bytes, sizeof golden_canscan_bytes, golden_canscan_units, 10, 1, 1, 20, 0},
     {"itof", "itof", 2, golden_itof_bytes, sizeof golden_itof_bytes, golden_itof_units, 4, 1, 1, 8, 1},
 };

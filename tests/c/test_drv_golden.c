@@ -317,7 +317,7 @@ static void test_truncation_at_every_length_decodes_the_complete_packets(void **
             size_t off = 0;
             for (size_t u = 0; u < g->num_units; u++) {
                 off += g->unit_lens[u];
-                if (off <= cut && !(strcmp(g->sensor, "rplidar-express") == 0 && u == 0)) {
+                if (off <= cut && !(strcmp(g->sensor, "rplidar_express") == 0 && u == 0)) {
                     whole++;
                 }
             }
@@ -347,7 +347,7 @@ static void test_bit_flip_at_every_position_loses_one_packet_and_is_counted(void
                               r.stats.packets_dropped;
             if (g->checked) {
                 size_t byte = (size_t)bit / 8;
-                int in_descriptor = strcmp(g->sensor, "rplidar-express") == 0 && byte < 7;
+                int in_descriptor = strcmp(g->sensor, "rplidar_express") == 0 && byte < 7;
                 /* a damaged reply descriptor costs no capsule: the parser was told to expect them */
                 uint32_t expect = copies * g->packets - (in_descriptor ? 0u : 1u);
                 if (errors == 0 || r.stats.packets_ok != expect) {
@@ -459,6 +459,47 @@ static void test_loop_faults_are_reproducible_and_counted(void **state)
     assert_true(flipped > 10 && flipped < 60);
 }
 
+/* The host's loop:// (profiles/transports.py LoopStream) draws the same faults: both tests pin
+ * this digest (tests/python/test_profiles_transports.py). */
+static void test_loop_faults_match_the_hosts_loop(void **state)
+{
+    (void)state;
+    static uint8_t ring[8192], data[4096], out[4096];
+    for (size_t i = 0; i < sizeof data; i++) {
+        data[i] = (uint8_t)(i * 7);
+    }
+    rs_loop_t l;
+    rs_loop_init(&l, ring, sizeof ring, 7);
+    l.drop_ppm = 20000;
+    l.flip_ppm = 30000;
+    assert_int_equal(rs_loop_inject(&l, data, sizeof data), (rs_status_t)sizeof data);
+    size_t n = 0;
+    for (;;) {
+        uint64_t stamp;
+        rs_status_t k = rs_loop_read(&l, out + n, 100, &stamp);
+        if (k <= 0) {
+            break;
+        }
+        n += (size_t)k;
+    }
+    assert_int_equal(n, 4014);
+    assert_int_equal(l.dropped, 82);
+    assert_int_equal(l.flipped, 111);
+    assert_int_equal(rs_crc32_update(0, out, n), 0x9c2f12e8u);
+}
+
+/* One spelling per sensor (the profiles'); the drivers' old ones are aliases. */
+static void test_sensor_names_are_the_profiles_and_old_spellings_alias(void **state)
+{
+    (void)state;
+    assert_string_equal(rs_sensor_find("ydlidar_x4")->name, "ydlidar_x4");
+    assert_string_equal(rs_sensor_find("tf03_can")->name, "tf03_can");
+    assert_ptr_equal(rs_sensor_find("ydlidar-x4"), rs_sensor_find("ydlidar_x4"));
+    assert_ptr_equal(rs_sensor_find("tf03"), rs_sensor_find("tf03_can"));
+    assert_ptr_equal(rs_sensor_find("rplidar-express"), rs_sensor_find("rplidar_express"));
+    assert_null(rs_sensor_find("ydlidar"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -475,6 +516,8 @@ int main(void)
         cmocka_unit_test(test_chunking_does_not_change_the_result),
         cmocka_unit_test(test_link_failing_after_every_byte_count),
         cmocka_unit_test(test_loop_faults_are_reproducible_and_counted),
+        cmocka_unit_test(test_loop_faults_match_the_hosts_loop),
+        cmocka_unit_test(test_sensor_names_are_the_profiles_and_old_spellings_alias),
     };
     return cmocka_run_group_tests_name("drivers golden", tests, NULL, NULL);
 }

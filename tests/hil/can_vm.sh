@@ -136,9 +136,9 @@ if [ "$cmd" = run ]; then
     sed -n '/=== CANDUMP BEGIN/,/=== CANDUMP END/p' "$log" | tr -d '\r' | grep '^(' > "$out/vm_candump.log" || true
     frames=$(wc -l < "$out/vm_candump.log")
     # host side: the kernel's capture through our candump replay and parsers
-    tf=$("$decoder" --sensor tf03 --json "$out/vm_candump.log")
+    tf=$("$decoder" --sensor tf03_can --json "$out/vm_candump.log")
     cs=$("$decoder" --sensor canscan --json "$out/vm_candump.log")
-    echo "hil-can: candump captured $frames frames; tf03: $tf; canscan: $cs"
+    echo "hil-can: candump captured $frames frames; tf03_can: $tf; canscan: $cs"
     echo "$tf" | grep -q '"scans": 2,' || { echo "hil-can: FAILED: expected 2 TF03 readings in the capture"; exit 1; }
     echo "$cs" | grep -q '"scans": 1,' || { echo "hil-can: FAILED: expected 1 ISO-TP scan in the capture"; exit 1; }
     echo "hil-can: PASSED"

@@ -18,7 +18,7 @@ from rangeslam.carmen import format_robotlaser1, read_carmen
 from rangeslam.cli import main
 from rangeslam.native import repo_root
 
-SENSORS = ["ld06", "rplidar", "rplidar-express", "ydlidar-x4", "itof", "tf03", "canscan"]
+SENSORS = ["ld06", "rplidar", "rplidar_express", "ydlidar_x4", "itof", "tf03_can", "canscan"]
 
 
 def _bin(name: str) -> Path:
@@ -72,7 +72,7 @@ def test_emulated_capture_decodes_to_one_scan_per_emulated_scan(tmp_path: Path, 
     assert main(["emulate", "--sensor", sensor, "--log", str(log), "--out", str(cap)]) == 0
     stats = _decode_json(sensor, cap, "--digest")
     # rotating sensors close a turn when the next one starts: the last is still open
-    rotating = sensor in ("ld06", "rplidar", "rplidar-express", "ydlidar-x4")
+    rotating = sensor in ("ld06", "rplidar", "rplidar_express", "ydlidar_x4")
     assert stats["scans"] == (5 if rotating else 6)
     assert stats["crc_errors"] == 0 and stats["length_errors"] == 0 and stats["bytes_skipped"] == 0
     again = _decode_json(sensor, cap, "--digest")
@@ -106,7 +106,7 @@ def test_candump_log_of_the_can_scan_decodes(tmp_path: Path):
     assert first.startswith("(1.000000) can0 3E0#1") and len(first.split("#")[1]) == 16
     stats = _decode_json("canscan", bus)
     assert stats["scans"] == 3 and stats["beams"] == 3 * 360
-    assert _decode_json("tf03", bus)["scans"] == 0  # no frame from 0x003 on this bus
+    assert _decode_json("tf03_can", bus)["scans"] == 0  # no frame from 0x003 on this bus
 
 
 def test_record_through_a_pty_matches_the_emulated_stream(tmp_path: Path):

@@ -25,7 +25,8 @@ extern "C" {
 typedef rs_status_t (*rs_emit_fn)(void *ctx, rs_unit_t unit, const uint8_t *data, size_t len);
 
 typedef struct rs_sensor_desc {
-    const char *name;        /* "ld06", "rplidar", "rplidar-express", ... */
+    const char *name;        /* "ld06", "rplidar", "rplidar_express", ...: a model's name is its
+                                profile sensor name (rs_profile_sensors()), e.g. "ydlidar_x4" */
     const char *summary;     /* one line for --help */
     rs_unit_t unit;          /* what its transport delivers */
     uint32_t default_baud;   /* serial sensors; 0 otherwise */
@@ -52,7 +53,10 @@ typedef struct rs_sensor_desc {
 /* The registry, terminated by a NULL name. Static const data. */
 extern const rs_sensor_desc_t *const rs_sensors[];
 
-/* Looks a sensor up by name; NULL when unknown. O(number of sensors). */
+/* Looks a sensor up by name; NULL when unknown. The drivers' old spellings "ydlidar-x4",
+ * "tf03" and "rplidar-express" are accepted as aliases of "ydlidar_x4", "tf03_can" and
+ * "rplidar_express" (the profiles' spelling), so existing scripts and board files keep working.
+ * O(number of sensors). */
 const rs_sensor_desc_t *rs_sensor_find(const char *name);
 
 /* Receives each scan rs_sensor_feed_unit() completes; the scan BORROWS the parser's buffers

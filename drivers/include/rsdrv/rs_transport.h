@@ -5,7 +5,10 @@
  *                                               as 128000); dtr=0 clears DTR (RPLIDAR motor)
  *   usb://VID:PID[?ep_in=0x81&ep_out=0x02&xfer=16384&iface=0]   libusb bulk, one transfer a read
  *   can://can0[?fd=1]                           SocketCAN raw, one frame record (rs_can.h) a read
- *   can://can0?isotp_rx=0x3E0&isotp_tx=0x3E8   SocketCAN ISO-TP, one PDU a read
+ *   can://can0?rxid=0x3E0&txid=0x3E8           SocketCAN ISO-TP, one PDU a read: the ids this
+ *                                               side receives / sends on, as on the host side
+ *                                               (profiles/transports.py); the old isotp_rx /
+ *                                               isotp_tx still work; interface=socketcan allowed
  *   replay://file.cap[?pace=1]                  a capture (docs/formats/capture.md); pace=1 plays at
  *                                               the recorded pace, default as fast as possible
  *   candump://file.log[?pace=1]                 a can-utils `candump -l` log, one frame record a read

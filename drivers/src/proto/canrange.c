@@ -272,7 +272,7 @@ static void canscan_scan_any(const void *s, rs_scan_t *scan) { rs_canscan_get_sc
 static const rs_parser_stats_t *canscan_stats_any(const void *s) { return &((const rs_canscan_t *)s)->stats; }
 
 const rs_sensor_desc_t rs_sensor_tf03 = {
-    .name = "tf03",
+    .name = "tf03_can",
     .summary = "Benewake TF03-CAN (std id 0x003, distance cm + strength, 1 Mbit/s)",
     .unit = RS_UNIT_CAN_FRAME,
     .state_bytes = sizeof(rs_tf03_t),

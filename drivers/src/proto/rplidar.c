@@ -409,7 +409,7 @@ const rs_sensor_desc_t rs_sensor_rplidar = {
 };
 
 const rs_sensor_desc_t rs_sensor_rplidar_express = {
-    .name = "rplidar-express",
+    .name = "rplidar_express",
     .summary = "Slamtec RPLIDAR express scan (A5 82; 84-byte capsules, 256000 baud for A2M7/A3)",
     .unit = RS_UNIT_STREAM,
     .default_baud = 256000,

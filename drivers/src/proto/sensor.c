@@ -14,10 +14,22 @@ const rs_sensor_desc_t *const rs_sensors[] = {
     &rs_sensor_itof, &rs_sensor_tf03,    &rs_sensor_canscan,         NULL,
 };
 
+/* The drivers' spellings before they took the profiles' (rs_sensor.h). */
+static const char *const k_aliases[][2] = {
+    {"ydlidar-x4", "ydlidar_x4"},
+    {"tf03", "tf03_can"},
+    {"rplidar-express", "rplidar_express"},
+};
+
 const rs_sensor_desc_t *rs_sensor_find(const char *name)
 {
     if (!name) {
         return NULL;
+    }
+    for (uint32_t i = 0; i < sizeof k_aliases / sizeof k_aliases[0]; i++) {
+        if (strcmp(name, k_aliases[i][0]) == 0) {
+            name = k_aliases[i][1];
+        }
     }
     for (uint32_t i = 0; rs_sensors[i]; i++) {
         if (strcmp(rs_sensors[i]->name, name) == 0) {

@@ -252,7 +252,7 @@ static void scan_any(const void *s, rs_scan_t *scan) { rs_ydlidar_get_scan(s, sc
 static const rs_parser_stats_t *stats_any(const void *s) { return &((const rs_ydlidar_t *)s)->stats; }
 
 const rs_sensor_desc_t rs_sensor_ydlidar_x4 = {
-    .name = "ydlidar-x4",
+    .name = "ydlidar_x4",
     .summary = "YDLIDAR X4 (A5 60; AA 55 packets, 128000 baud via termios2)",
     .unit = RS_UNIT_STREAM,
     .default_baud = 128000,

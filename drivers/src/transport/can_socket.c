@@ -21,13 +21,29 @@ typedef struct can_ctx {
     int isotp;
 } can_ctx_t;
 
+/* txid / rxid: the ISO-TP ids this side sends and receives on, the host's spelling too
+ * (host_tools/src/rangeslam/profiles/transports.py); isotp_tx / isotp_rx are their old names,
+ * still accepted. Both spellings with different values are an error. */
+static rs_status_t id_param(const rs_url_t *url, const char *key, const char *old, uint32_t *out)
+{
+    uint32_t a, b;
+    RS_VERIFY(rs_url_param_u32(url, key, 0xFFFFFFFFu, &a) == RS_OK, RS_ERR_PARSE);
+    RS_VERIFY(rs_url_param_u32(url, old, 0xFFFFFFFFu, &b) == RS_OK, RS_ERR_PARSE);
+    RS_VERIFY(a == 0xFFFFFFFFu || b == 0xFFFFFFFFu || a == b, RS_ERR_PARSE);
+    *out = a != 0xFFFFFFFFu ? a : b;
+    return RS_OK;
+}
+
 static rs_status_t can_open(rs_transport_t *t, const rs_url_t *url)
 {
     uint32_t fd_on, rx_id, tx_id;
     RS_VERIFY(url->path[0] && strlen(url->path) < IFNAMSIZ, RS_ERR_PARSE);
     RS_VERIFY(rs_url_param_u32(url, "fd", 0, &fd_on) == RS_OK, RS_ERR_PARSE);
-    RS_VERIFY(rs_url_param_u32(url, "isotp_rx", 0xFFFFFFFFu, &rx_id) == RS_OK, RS_ERR_PARSE);
-    RS_VERIFY(rs_url_param_u32(url, "isotp_tx", 0xFFFFFFFFu, &tx_id) == RS_OK, RS_ERR_PARSE);
+    RS_VERIFY(id_param(url, "rxid", "isotp_rx", &rx_id) == RS_OK, RS_ERR_PARSE);
+    RS_VERIFY(id_param(url, "txid", "isotp_tx", &tx_id) == RS_OK, RS_ERR_PARSE);
+    /* the host names python-can's backend; SocketCAN is the one this side has */
+    const char *iface = rs_url_param(url, "interface");
+    RS_VERIFY(iface == NULL || strcmp(iface, "socketcan") == 0, RS_ERR_UNSUPPORTED);
     int isotp = rx_id != 0xFFFFFFFFu || tx_id != 0xFFFFFFFFu;
     RS_VERIFY(!isotp || (rx_id <= 0x7FF && tx_id <= 0x7FF), RS_ERR_PARSE);
     can_ctx_t *c = calloc(1, sizeof *c);

@@ -28,7 +28,7 @@ static const char k_usage[] =
     "  --sensor URL       sim://apartment?hz=10&laps=2&pace=1 (simulated " RS_BOARD_SENSOR_PROTOCOL " stream),\n"
     "                     or a transport URL (serial://, replay://...) carrying the board's sensor protocol\n"
     "                     (default " RS_BOARD_SENSOR_URL ")\n"
-    "  --control URL      pty://, stdio://, serial://..., can://can0?isotp_rx=0x7E0&isotp_tx=0x7E8 (kernel\n"
+    "  --control URL      pty://, stdio://, serial://..., can://can0?rxid=0x7E0&txid=0x7E8 (kernel\n"
     "                     ISO-TP on SocketCAN); ?framing=can for CAN frames as text lines on a pty\n"
     "                     (default " RS_BOARD_CONTROL_URL ")\n"
     "  --state-dir DIR    where the A/B profile slots file lives (default .)\n"

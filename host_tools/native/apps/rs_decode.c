@@ -153,7 +153,7 @@ done:;
         printf("{\"sensor\": \"%s\", \"units\": %llu, \"scans\": %llu, \"beams\": %llu, \"bytes_in\": %llu, "
                "\"bytes_skipped\": %llu, \"packets_ok\": %llu, \"crc_errors\": %llu, \"length_errors\": %llu, "
                "\"packets_dropped\": %llu, \"points_overflow\": %llu",
-               sensor, (unsigned long long)units, (unsigned long long)scans, (unsigned long long)beams,
+               d->name, (unsigned long long)units, (unsigned long long)scans, (unsigned long long)beams,
                (unsigned long long)ps->bytes_in, (unsigned long long)ps->bytes_skipped,
                (unsigned long long)ps->packets_ok, (unsigned long long)ps->crc_errors,
                (unsigned long long)ps->length_errors, (unsigned long long)ps->packets_dropped,

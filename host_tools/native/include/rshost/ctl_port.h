@@ -42,8 +42,11 @@ typedef struct rs_ctl_port {
     uint64_t messages;
 } rs_ctl_port_t;
 
-/* Opens the port named by url. can ports use txid / rxid URL parameters (defaults 0x7E8 / 0x7E0:
- * the device answers on 0x7E8). Returns RS_OK or RS_ERR_PARSE / RS_ERR_IO / transport errors. */
+/* Opens the port named by url. txid / rxid are the ISO-TP ids the device sends / receives on
+ * (defaults 0x7E8 / 0x7E0; the host's can:// spells them the same from its side): on a can://
+ * URL that names them the kernel's ISO-TP socket carries the messages, without them raw frames
+ * go through rs_isotp on the defaults; framing=can ports use them too. Returns RS_OK or
+ * RS_ERR_PARSE / RS_ERR_IO / transport errors. */
 rs_status_t rs_ctl_open(rs_ctl_port_t *port, const char *url);
 
 /* Waits up to timeout_ms for input, handles every complete request through handler and sends

@@ -7,8 +7,15 @@ import subprocess
 
 from ..errors import InputError, NativeError
 from ..native import binary
+from ..profiles.keys import SENSOR_ALIASES
 
-SENSORS = ("ld06", "rplidar", "rplidar-express", "ydlidar-x4", "itof", "tf03", "canscan")
+#: the driver parsers (rs_sensors in drivers/src/proto/sensor.c); a model's name is its profile sensor name
+SENSORS = ("ld06", "rplidar", "rplidar_express", "ydlidar_x4", "itof", "tf03_can", "canscan")
+
+
+def sensor_arg(text: str) -> str:
+    """argparse type of --sensor: the old spellings (`ydlidar-x4`, `tf03`) become today's."""
+    return SENSOR_ALIASES.get(text, text)
 
 
 def run_driver_tool(name: str, args: list[str], *, timeout: float | None = None) -> subprocess.CompletedProcess[str]:

@@ -7,12 +7,12 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
-from ._drivers_common import SENSORS, run_driver_tool
+from ._drivers_common import SENSORS, run_driver_tool, sensor_arg
 
 EPILOG = """examples:
   rangeslam decode --sensor ld06 ld06.cap --out ld06.carmen
   rangeslam run --log ld06.carmen --map-out out/ld06.pgm
-  rangeslam decode --sensor tf03 bus.log            (a `candump -l` log)
+  rangeslam decode --sensor tf03_can bus.log            (a `candump -l` log)
   rangeslam decode --sensor canscan 'candump://bus.log' --json
 
 LOG is CARMEN ROBOTLASER1 (one line per scan, per-beam angles resampled to a regular fan, no
@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("decode", help="decode a capture into scans (CARMEN ROBOTLASER1)",
                        description="Decode recorded sensor traffic with the real protocol parsers.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--sensor", required=True, choices=SENSORS, help="protocol of the capture")
+    p.add_argument("--sensor", required=True, type=sensor_arg, choices=SENSORS, help="protocol of the capture")
     p.add_argument("input", metavar="FILE", help="capture, candump log, or a transport URL")
     p.add_argument("--out", metavar="LOG", help="CARMEN ROBOTLASER1 log to write")
     p.add_argument("--max-range", type=float, default=12.0, help="max range declared in the log (m)")

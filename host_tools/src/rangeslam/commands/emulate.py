@@ -6,12 +6,12 @@ import argparse
 from pathlib import Path
 
 from ..errors import InputError
-from ._drivers_common import SENSORS, run_driver_tool
+from ._drivers_common import SENSORS, run_driver_tool, sensor_arg
 
 EPILOG = """examples:
   rangeslam emulate --sensor ld06 --log sim/log.carmen --out ld06.cap
   rangeslam emulate --sensor ld06 --log sim/log.carmen --link 'serial:///dev/pts/3?baud=230400' --pace
-  rangeslam emulate --sensor tf03 --log sim/log.carmen --out bus.log      (candump -l format)
+  rangeslam emulate --sensor tf03_can --log sim/log.carmen --out bus.log      (candump -l format)
   rangeslam emulate --sensor itof --log exp1.dat --out itof.cap --rate 15
 
 --out FILE writes a capture, a candump log when FILE ends in .log (CAN sensors), or the bare byte
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("emulate", help="turn a scan log into a sensor's byte stream",
                        description="Emulate a sensor from a scan log (CARMEN or Hokuyo).", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--sensor", required=True, choices=SENSORS, help="sensor to emulate")
+    p.add_argument("--sensor", required=True, type=sensor_arg, choices=SENSORS, help="sensor to emulate")
     p.add_argument("--log", required=True, help="scan log (CARMEN FLASER/ROBOTLASER1, plain or .gz; Hokuyo)")
     dest = p.add_mutually_exclusive_group(required=True)
     dest.add_argument("--out", help="capture / candump .log / raw .bin file to write")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._drivers_common import SENSORS, run_driver_tool
+from ._drivers_common import SENSORS, run_driver_tool, sensor_arg
 
 EPILOG = """examples:
   rangeslam record --link 'serial:///dev/ttyUSB0?baud=230400' --out ld06.cap --seconds 30
@@ -13,7 +13,7 @@ EPILOG = """examples:
   rangeslam record --link usb://1209:0001 --out itof.cap --seconds 10
   rangeslam record --link can://can0 --out tf03.cap --seconds 5
 
-URL schemes: serial://, usb://VID:PID, can://IFACE[?fd=1|?isotp_rx=ID&isotp_tx=ID], replay://FILE,
+URL schemes: serial://, usb://VID:PID, can://IFACE[?fd=1|?rxid=ID&txid=ID], replay://FILE,
 candump://FILE, loop://. The capture format is documented in docs/formats/capture.md; decode it with
 `rangeslam decode`.
 """
@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--link", required=True, metavar="URL", help="transport URL")
     p.add_argument("--out", required=True, help="capture file to write")
-    p.add_argument("--sensor", choices=SENSORS, help="send this sensor's start command after opening")
+    p.add_argument("--sensor", type=sensor_arg, choices=SENSORS, help="send this sensor's start command after opening")
     p.add_argument("--seconds", type=float, help="stop after this long (default: until the stream ends or Ctrl-C)")
     p.add_argument("--max-bytes", type=int, help="stop after this many bytes")
     p.set_defaults(func=run)

@@ -34,6 +34,13 @@ def nearest(name: str, choices: list[str] | None = None) -> str:
     return best[0] if best else ""
 
 
+#: The drivers' spellings before they took the profiles' (drivers/src/proto/sensor.c keeps the same
+#: aliases for rs_sensor_find; tests/python/test_drivers_tools.py checks the two agree).
+SENSOR_ALIASES: dict[str, str] = {"ydlidar-x4": "ydlidar_x4", "tf03": "tf03_can", "rplidar-express": "rplidar_express"}
+
+
 def normalise_sensor_name(text: str) -> str:
-    """Driver spelling to profile spelling: drivers say `ydlidar-x4`, profiles `ydlidar_x4`."""
-    return text.strip().replace("-", "_")
+    """One spelling per sensor, the profiles' (`ydlidar_x4`, `tf03_can`), which the drivers use too;
+    the drivers' old spellings (`ydlidar-x4`, `tf03`) are accepted as aliases."""
+    name = text.strip()
+    return SENSOR_ALIASES.get(name, name.replace("-", "_"))
