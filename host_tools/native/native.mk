@@ -8,7 +8,7 @@ HOST_PROGRAMS += $(HOST_APPS:host_tools/native/apps/%.c=$(BUILD)/bin/%)
 # Link order: host io, drivers, core.
 HOST_LINK = $(HOSTIO) $(DRIVERS_LIB) $(LIB) $(LDLIBS_HOST) $(DRIVERS_LDLIBS)
 
-$(BUILD)/obj/host_tools/%.o: host_tools/%.c $(wildcard host_tools/native/include/rshost/*.h) $(wildcard lib/include/rangeslam/*.h)
+$(BUILD)/obj/host_tools/%.o: host_tools/%.c $(wildcard host_tools/native/include/rshost/*.h) $(wildcard host_tools/native/src/*.h) $(wildcard lib/include/rangeslam/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_HOST) -c $< -o $@
 

@@ -1,6 +1,6 @@
 """Reading (and writing) CARMEN laser logs in Python: plain text or gzip (recognised by its magic bytes).
 
-It accepts and skips lines by the same rules as the C reader (host_tools/native/src/log_reader.c),
+It accepts and skips lines by the same rules as the C reader (host_tools/native/src/log_carmen.c),
 so scan *i* here is scan *i* of `rangeslam run` and of its trajectory file.
 
 Layouts parsed (one message per line; each ends with ``ipc_timestamp ipc_hostname logger_timestamp``,
