@@ -19,7 +19,8 @@ CSTD := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -ffp-contrac
 OPT ?= -O2 -g
 SAN ?=
 CFLAGS_CORE := $(CSTD) $(OPT) $(SAN) -Ilib/include -Ilib/src
-CFLAGS_HOST := $(CSTD) $(OPT) $(SAN) -D_DEFAULT_SOURCE -Ilib/include -Idrivers/include -Ihost_tools/native/include
+CFLAGS_HOST := $(CSTD) $(OPT) $(SAN) -D_DEFAULT_SOURCE -Ilib/include -Idrivers/include -Ihost_tools/native/include \
+	-Idrivers/runtime/linux/include
 LDLIBS_HOST := -lz -lm
 
 # Lists the fragments extend.

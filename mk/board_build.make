@@ -8,7 +8,8 @@ include $(GEN)/board.mk
 
 BB := $(BUILD)/boards/$(BOARD)
 CSTD := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -ffp-contract=off
-INCS := -Ilib/include -Ilib/src -Idrivers/include -Idrivers/runtime -Ihost_tools/native/include -I$(GEN)
+INCS := -Ilib/include -Ilib/src -Idrivers/include -Idrivers/runtime -Idrivers/runtime/linux/include \
+	-Ihost_tools/native/include -I$(GEN)
 CFLAGS := $(CSTD) $(BOARD_CFLAGS) $(INCS)
 
 CORE_SRCS := $(sort $(shell find lib/src -name '*.c'))
@@ -28,8 +29,7 @@ else
 # "not supported" on this build).
 SRCS := $(CORE_SRCS) $(LINK_SRCS) $(filter-out drivers/src/link/% drivers/src/runtime/% drivers/src/transport/usb.c,\
 	$(sort $(shell find drivers/src -name '*.c'))) drivers/runtime/transport_no_usb.c \
-	$(sort $(wildcard host_tools/native/src/blockdev_*.c host_tools/native/src/ctl_*.c host_tools/native/src/sim_*.c)) \
-	host_tools/native/apps/rangeslamd.c
+	$(sort $(wildcard drivers/runtime/linux/*.c host_tools/native/src/sim_*.c))
 IMAGE := $(BB)/rangeslamd
 CFLAGS += -D_DEFAULT_SOURCE
 LDFLAGS := $(BOARD_LDFLAGS)
@@ -43,7 +43,7 @@ OBJS := $(patsubst %.c,$(BB)/obj/%.o,$(sort $(SRCS)))
 .PHONY: image size
 image: $(IMAGE)
 
-$(BB)/obj/%.o: %.c $(GEN)/rs_board.h $(wildcard lib/include/rangeslam/*.h lib/src/internal/*.h drivers/include/rsdrv/*.h drivers/runtime/*.h)
+$(BB)/obj/%.o: %.c $(GEN)/rs_board.h $(wildcard lib/include/rangeslam/*.h lib/src/internal/*.h drivers/include/rsdrv/*.h drivers/runtime/*.h drivers/runtime/linux/include/rsrt/*.h)
 	@mkdir -p $(dir $@)
 	@$(BOARD_CC) $(CFLAGS) -c $< -o $@
 

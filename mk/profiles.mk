@@ -1,6 +1,6 @@
 # profiles: binary parameter profiles, the A/B store, the profile link, rangeslamd, boards and
 # their size budgets. Sources: lib/src/{profile,profile_store,crc32}.c, drivers/src/{link,runtime},
-# host_tools/native/{apps/rangeslamd.c,apps/rs_profile_tool.c,src/blockdev_*.c,src/ctl_*.c},
+# drivers/runtime/linux/{rangeslamd.c,ctl_port.c,blockdev_*.c,include/rsrt/}, host_tools/native/apps/rs_profile_tool.c,
 # boards/<name>/board.toml (+ bsp/ for MCU boards), host_tools/src/rangeslam/profiles/.
 
 BOARD_TOML := boards/$(BOARD)/board.toml

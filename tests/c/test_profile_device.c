@@ -12,7 +12,7 @@
 #include "rangeslam/rs_crc32.h"
 #include "rangeslam/rs_profile.h"
 #include "rsdrv/rs_device.h"
-#include "rshost/blockdev.h"
+#include "rsrt/blockdev.h"
 #include "rshost/sim_world.h"
 
 #define ARENA (2u << 20)

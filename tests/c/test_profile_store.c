@@ -14,7 +14,7 @@
 #include "rangeslam/rs_config.h"
 #include "rangeslam/rs_profile.h"
 #include "rangeslam/rs_profile_store.h"
-#include "rshost/blockdev.h"
+#include "rsrt/blockdev.h"
 
 #define BLOCK 1024u
 #define BLOCKS 2u

@@ -19,8 +19,8 @@
 #include "rangeslam/rs_profile.h"
 #include "rangeslam/rs_slam.h"
 #include "rsdrv/rs_device.h"
-#include "rshost/blockdev.h"
-#include "rshost/ctl_port.h"
+#include "rsrt/blockdev.h"
+#include "rsrt/ctl_port.h"
 
 static const char k_usage[] =
     "usage: rs_profile_tool schema [--python]\n"

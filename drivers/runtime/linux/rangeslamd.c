@@ -19,8 +19,8 @@
 #include "rsdrv/rs_device.h"
 #include "rsdrv/rs_sensor.h"
 #include "rsdrv/rs_transport.h"
-#include "rshost/blockdev.h"
-#include "rshost/ctl_port.h"
+#include "rsrt/blockdev.h"
+#include "rsrt/ctl_port.h"
 #include "rshost/sim_world.h"
 
 static const char k_usage[] =

@@ -9,7 +9,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "rshost/ctl_port.h"
+#include "rsrt/ctl_port.h"
 #include "rsdrv/rs_can.h"
 
 uint64_t rs_ctl_now_us(void)

@@ -2,7 +2,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "rshost/blockdev.h"
+#include "rsrt/blockdev.h"
 
 static rs_status_t seek_to(rs_blockdev_file_t *bd, uint32_t block, uint32_t off)
 {

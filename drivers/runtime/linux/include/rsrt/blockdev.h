@@ -4,8 +4,8 @@
  *    power cut can be scheduled at any byte of any erase or program (tests).
  *  - rs_blockdev_file: a file on Linux, one byte per flash byte (rangeslamd on host boards).
  */
-#ifndef RSHOST_BLOCKDEV_H
-#define RSHOST_BLOCKDEV_H
+#ifndef RSRT_BLOCKDEV_H
+#define RSRT_BLOCKDEV_H
 
 #include <stdio.h>
 
@@ -49,4 +49,4 @@ void rs_blockdev_file_close(rs_blockdev_file_t *bd);
 }
 #endif
 
-#endif /* RSHOST_BLOCKDEV_H */
+#endif /* RSRT_BLOCKDEV_H */

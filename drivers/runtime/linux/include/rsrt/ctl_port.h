@@ -7,8 +7,8 @@
  * text lines "ID#HEXDATA" (for bridging a CAN bus, e.g. python-can's virtual bus, in tests);
  * transports with CAN-frame units run ISO-TP (rs_isotp.h), datagram units carry one message.
  */
-#ifndef RSHOST_CTL_PORT_H
-#define RSHOST_CTL_PORT_H
+#ifndef RSRT_CTL_PORT_H
+#define RSRT_CTL_PORT_H
 
 #include "rangeslam/rs_types.h"
 #include "rsdrv/rs_isotp.h"
@@ -63,4 +63,4 @@ uint64_t rs_ctl_now_us(void);
 }
 #endif
 
-#endif /* RSHOST_CTL_PORT_H */
+#endif /* RSRT_CTL_PORT_H */

@@ -1,7 +1,7 @@
 /* NOR flash emulation with power cuts at byte granularity, for the profile store's tests. */
 #include <string.h>
 
-#include "rshost/blockdev.h"
+#include "rsrt/blockdev.h"
 
 static uint32_t xorshift(uint32_t *s)
 {
