@@ -29,11 +29,12 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
              algorithm: int | None = None, fmt: str = "auto", repeat: int = 1,
              resolution: float | None = None, no_odom: bool = False, quiet: bool = True,
              timeout: float | None = None, declared_max_range: float | None = None,
-             size_for_log: bool = False) -> RunResult:
+             size_for_log: bool = False, sensor: str | None = None) -> RunResult:
     """Runs the core once (or `repeat` times for timing) and returns its figures.
 
     declared_max_range overrides the maximum range the log declares (-1: none); size_for_log sizes
-    the capacities from a pre-pass. Raises NativeError when the program fails (bad parameter,
+    the capacities from a pre-pass; sensor names the driver parser of a capture log (default: the one
+    that decodes it). Raises NativeError when the program fails (bad parameter,
     unreadable log, scans refused for capacity: exit 3, ...)."""
     merged = dict(params or {})
     if seed is not None:
@@ -57,6 +58,8 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
             args += ["--declared-max-range", repr(float(declared_max_range))]
         if size_for_log:
             args.append("--size-for-log")
+        if sensor is not None:
+            args += ["--sensor", sensor]
         if quiet:
             args.append("--quiet")
         proc = run_native("rs_run", args, timeout=timeout)
