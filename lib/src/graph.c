@@ -38,7 +38,34 @@ typedef struct node {
     uint32_t first_point;
     uint32_t num_points;
     uint32_t searched; /* tried for loop closure on the way */
+    double travel_m;   /* path length up to this node */
 } node_t;
+
+/* One accepted loop closure: its edge, what the match said, and its state after optimisation. */
+typedef struct loop_rec {
+    uint32_t edge;
+    float score;
+    float chi2;        /* in the edge's own information, at the latest poses */
+    float residual_m;
+    float residual_rad;
+    uint32_t active;   /* 0: switched off by the residual check */
+    double info_t;     /* the information it was added with */
+    double info_r;
+} loop_rec_t;
+
+#define RS_CONSENSUS_SLOTS 16u
+#define RS_CONSENSUS_NODES 40u    /* partners' nodes at most this many nodes apart */
+#define RS_CONSENSUS_TRANSLATION_M 0.15
+#define RS_CONSENSUS_ROTATION_RAD 0.03
+
+/* A closure the gate refused, kept a while for the consensus check. */
+typedef struct pending {
+    uint32_t ni;
+    uint32_t ci;
+    float score;
+    rs_pose2_t z;          /* the measurement, ni in ci's frame */
+    rs_pose2_t correction; /* matched pose of ni composed with the inverse of its pose then */
+} pending_t;
 
 struct rs_graph {
     rs_config_t cfg;
@@ -96,6 +123,24 @@ struct rs_graph {
     uint32_t loop_searches;
     uint32_t optimizations;
     uint32_t loop_skipped_capacity;
+    uint32_t loop_rejected_gate;
+    loop_rec_t *loops;           /* capacity.max_constraints */
+    /* Graph distance for the gate: adjacency lists of the edges (entry 2e + end) and Dijkstra's
+     * scratch, all max_nodes long except adj_next. */
+    uint32_t *adj_head;
+    uint32_t *adj_next;
+    double *gd_dist;
+    uint32_t *gd_heap;
+    uint32_t *gd_pos;
+    uint32_t *gd_seen;
+    uint32_t num_loops;
+    pending_t pending[RS_CONSENSUS_SLOTS];
+    uint32_t num_pending;
+    uint32_t loop_consensus;     /* refused by the gate, then accepted by consensus */
+    uint32_t odom_steps;         /* health evidence: node steps with odometry on both ends */
+    uint32_t odom_disagree;      /* ... whose matching disagrees beyond health.odom_chi2 */
+    uint32_t low_score_nodes;    /* nodes whose local match scored below health.low_score */
+    uint32_t scored_nodes;
     double travel_m;             /* path length so far */
     double travel_at_last_loop_m;
 };
@@ -181,7 +226,23 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
     g->world_points = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     g->lc_points = RS_ARENA_NEW(a, rs_point2f_t, cfg->max_beams);
     g->cells = RS_ARENA_NEW(a, int32_t, 2u * cfg->max_beams);
-    if (g->touched == NULL || g->nodes == NULL || g->points == NULL || g->edges == NULL ||
+    g->loops = RS_ARENA_NEW(a, loop_rec_t, cfg->max_constraints);
+    g->adj_head = RS_ARENA_NEW(a, uint32_t, cfg->max_nodes);
+    g->adj_next = RS_ARENA_NEW(a, uint32_t, 2u * (size_t)cfg->max_constraints);
+    g->gd_dist = RS_ARENA_NEW(a, double, cfg->max_nodes);
+    g->gd_heap = RS_ARENA_NEW(a, uint32_t, cfg->max_nodes);
+    g->gd_pos = RS_ARENA_NEW(a, uint32_t, cfg->max_nodes);
+    g->gd_seen = RS_ARENA_NEW(a, uint32_t, cfg->max_nodes);
+    if (g->adj_head == NULL || g->adj_next == NULL || g->gd_dist == NULL || g->gd_heap == NULL ||
+        g->gd_pos == NULL || g->gd_seen == NULL)
+        return RS_ERR_NO_MEMORY;
+    if (a->base != NULL) {
+        for (uint32_t i = 0; i < cfg->max_nodes; ++i) {
+            g->adj_head[i] = UINT32_MAX;
+            g->gd_pos[i] = UINT32_MAX;
+        }
+    }
+    if (g->loops == NULL || g->touched == NULL || g->nodes == NULL || g->points == NULL || g->edges == NULL ||
         g->solve_poses == NULL || g->target.cells == NULL ||
         g->target_pyramid == NULL || g->world_points == NULL || g->lc_points == NULL || g->cells == NULL)
         return RS_ERR_NO_MEMORY;
@@ -276,6 +337,11 @@ static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, do
     e->info[3] = wt;
     e->info[5] = wr;
     e->robust = robust;
+    const uint32_t k = g->num_edges;
+    g->adj_next[2u * k] = g->adj_head[from];
+    g->adj_head[from] = 2u * k;
+    g->adj_next[2u * k + 1u] = g->adj_head[to];
+    g->adj_head[to] = 2u * k + 1u;
     g->num_edges++;
 }
 
@@ -292,7 +358,7 @@ static int sampler_pulse(rs_graph_t *g, float ratio)
 
 /* The earlier node nearest to `ni` (at least min_index_gap nodes before it, and not within
  * `exclude` of index `avoid`), within max_constraint_distance; -1 when none. */
-static int32_t nearest_earlier(const rs_graph_t *g, uint32_t ni, int32_t avoid, uint32_t exclude)
+static int32_t nearest_earlier(const rs_graph_t *g, uint32_t ni, int32_t avoid, uint32_t exclude, double pass_gap_m)
 {
     const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
     if (ni < cb->min_index_gap) return -1;
@@ -305,6 +371,9 @@ static int32_t nearest_earlier(const rs_graph_t *g, uint32_t ni, int32_t avoid, 
     int32_t found = -1;
     for (uint32_t i = 0; i + cb->min_index_gap <= ni; ++i) {
         if (avoid >= 0 && (uint32_t)abs((int32_t)i - avoid) <= exclude) continue;
+        if (avoid >= 0 && pass_gap_m > 0.0 &&
+            (fabs(g->nodes[i].travel_m - g->nodes[avoid].travel_m) < pass_gap_m || nd->travel_m - g->nodes[i].travel_m < pass_gap_m))
+            continue;
         double dx = g->nodes[i].global_pose.x_m - nd->global_pose.x_m;
         double dy = g->nodes[i].global_pose.y_m - nd->global_pose.y_m;
         double d = dx * dx + dy * dy;
@@ -367,6 +436,173 @@ static uint32_t lc_point_set(rs_graph_t *g, const node_t *nd)
     return rs_voxel_filter(&g->voxel, g->lc_points, n, g->cfg.constraint_builder.voxel_filter_size_m);
 }
 
+static void heap_swap(rs_graph_t *g, uint32_t a, uint32_t b)
+{
+    uint32_t na = g->gd_heap[a], nb = g->gd_heap[b];
+    g->gd_heap[a] = nb;
+    g->gd_heap[b] = na;
+    g->gd_pos[nb] = a;
+    g->gd_pos[na] = b;
+}
+
+static void heap_up(rs_graph_t *g, uint32_t i)
+{
+    while (i > 0 && g->gd_dist[g->gd_heap[(i - 1) / 2]] > g->gd_dist[g->gd_heap[i]]) {
+        heap_swap(g, i, (i - 1) / 2);
+        i = (i - 1) / 2;
+    }
+}
+
+static void heap_down(rs_graph_t *g, uint32_t i, uint32_t n)
+{
+    for (;;) {
+        uint32_t l = 2 * i + 1, r = l + 1, m = i;
+        if (l < n && g->gd_dist[g->gd_heap[l]] < g->gd_dist[g->gd_heap[m]]) m = l;
+        if (r < n && g->gd_dist[g->gd_heap[r]] < g->gd_dist[g->gd_heap[m]]) m = r;
+        if (m == i) return;
+        heap_swap(g, i, m);
+        i = m;
+    }
+}
+
+/* Travel along the graph from node a to node b: consecutive edges count the path length between
+ * their nodes, loop closures that are on count nothing. This is what the prediction of b from a
+ * has drifted over. Dijkstra, stopped at b or at `cap` (the trajectory's own path length).
+ * O(E log N) worst case; scratch reset over the nodes it reached. */
+static double graph_distance(rs_graph_t *g, uint32_t a, uint32_t b, double cap)
+{
+    uint32_t nseen = 0, nheap = 0;
+    double result = cap;
+    g->gd_dist[a] = 0.0;
+    g->gd_heap[nheap] = a;
+    g->gd_pos[a] = nheap++;
+    g->gd_seen[nseen++] = a;
+    while (nheap > 0) {
+        uint32_t u = g->gd_heap[0];
+        double du = g->gd_dist[u];
+        heap_swap(g, 0, nheap - 1);
+        g->gd_pos[u] = UINT32_MAX - 1u; /* settled */
+        if (--nheap > 0) heap_down(g, 0, nheap);
+        if (du >= cap) break;
+        if (u == b) {
+            result = du;
+            break;
+        }
+        for (uint32_t ent = g->adj_head[u]; ent != UINT32_MAX; ent = g->adj_next[ent]) {
+            const rs_pg_edge_t *e = &g->edges[ent >> 1];
+            uint32_t v = (ent & 1u) ? e->from : e->to;
+            double w;
+            if (e->robust) {
+                if (e->info[0] == 0.0) continue; /* switched off */
+                w = 0.0;
+            } else {
+                w = fabs(g->nodes[v].travel_m - g->nodes[u].travel_m);
+            }
+            double dv = du + w;
+            uint32_t pv = g->gd_pos[v];
+            if (pv == UINT32_MAX - 1u) continue;
+            if (pv == UINT32_MAX) {
+                g->gd_dist[v] = dv;
+                g->gd_heap[nheap] = v;
+                g->gd_pos[v] = nheap;
+                heap_up(g, nheap++);
+                g->gd_seen[nseen++] = v;
+            } else if (dv < g->gd_dist[v]) {
+                g->gd_dist[v] = dv;
+                heap_up(g, pv);
+            }
+        }
+    }
+    for (uint32_t i = 0; i < nseen; ++i) g->gd_pos[g->gd_seen[i]] = UINT32_MAX;
+    return result;
+}
+
+/* chi^2 of the matched pose of node ni against where the graph puts it now, the prediction's
+ * sigma grown over d metres of graph distance between the candidate and ni. */
+static double gate_chi2(const rs_graph_t *g, uint32_t ni, double d, rs_pose2_t matched)
+{
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    const node_t *nd = &g->nodes[ni];
+    double st = cb->gate_translation_sigma_m + cb->gate_translation_drift * d;
+    double sr = cb->gate_rotation_sigma_rad + cb->gate_rotation_drift_rad * d;
+    double dx = matched.x_m - nd->global_pose.x_m, dy = matched.y_m - nd->global_pose.y_m;
+    double dr = rs_wrap_angle(matched.yaw_rad - nd->global_pose.yaw_rad);
+    return (dx * dx + dy * dy) / (st * st) + dr * dr / (sr * sr);
+}
+
+static uint32_t accept_closure(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2_t z, float score);
+
+/* Consensus over what the gate refused (as PCM / incremental consensus): when a refused closure
+ * and at least two others refused from nearby nodes imply the same correction of the trajectory
+ * (the rigid transform taking the current poses to the matched ones), and they tie in places at
+ * least other_pass_travel apart, the graph's prediction is what is wrong (a local failure the drift
+ * model does not cover, e.g. a heading jump beyond the local window): all of them are accepted.
+ * An alias at one place is not confirmed by another place. The corrections are taken at refusal
+ * time; an optimisation in between moves them little over RS_CONSENSUS_NODES nodes. */
+static uint32_t consensus(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2_t matched, float score)
+{
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    pending_t cand;
+    cand.ni = ni;
+    cand.ci = ci;
+    cand.score = score;
+    cand.z = rs_pose_between(g->nodes[ci].global_pose, matched);
+    cand.correction = rs_pose_compose(matched, rs_pose_inverse(g->nodes[ni].global_pose));
+    uint32_t partner[RS_CONSENSUS_SLOTS], np = 0;
+    double lo = g->nodes[ci].travel_m, hi = lo;
+    for (uint32_t k = 0; k < g->num_pending; ++k) {
+        const pending_t *p = &g->pending[k];
+        if (p->ni == ni || p->ni + RS_CONSENSUS_NODES < ni) continue;
+        rs_pose2_t d = rs_pose_between(p->correction, cand.correction);
+        if (hypot(d.x_m, d.y_m) > RS_CONSENSUS_TRANSLATION_M || fabs(d.yaw_rad) > RS_CONSENSUS_ROTATION_RAD) continue;
+        partner[np++] = k;
+        double t = g->nodes[p->ci].travel_m;
+        if (t < lo) lo = t;
+        if (t > hi) hi = t;
+    }
+    if (np >= 2 && hi - lo >= (double)cb->other_pass_travel_m && cb->other_pass_travel_m > 0.0f &&
+        g->num_edges + np + 3u <= g->cfg.max_constraints) {
+        uint32_t added = accept_closure(g, ni, ci, cand.z, score);
+        for (uint32_t j = 0; j < np; ++j) {
+            const pending_t *p = &g->pending[partner[j]];
+            added += accept_closure(g, p->ni, p->ci, p->z, p->score);
+        }
+        g->loop_consensus += added;
+        /* Drop the accepted ones (partner[] ascending). */
+        uint32_t w = 0, j = 0;
+        for (uint32_t k = 0; k < g->num_pending; ++k) {
+            if (j < np && partner[j] == k) { ++j; continue; }
+            g->pending[w++] = g->pending[k];
+        }
+        g->num_pending = w;
+        return added;
+    }
+    /* Keep it, the oldest making room. */
+    if (g->num_pending == RS_CONSENSUS_SLOTS) {
+        memmove(&g->pending[0], &g->pending[1], sizeof(pending_t) * (RS_CONSENSUS_SLOTS - 1u));
+        g->num_pending--;
+    }
+    g->pending[g->num_pending++] = cand;
+    return 0;
+}
+
+/* Adds the closure ci -> ni with measurement z (ni in ci's frame), and logs it. */
+static uint32_t accept_closure(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2_t z, float score)
+{
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    loop_rec_t *lr = &g->loops[g->num_loops++];
+    memset(lr, 0, sizeof *lr);
+    lr->edge = g->num_edges;
+    lr->score = score;
+    lr->active = 1;
+    lr->info_t = cb->loop_closure_translation_weight;
+    lr->info_r = cb->loop_closure_rotation_weight;
+    add_edge(g, ci, ni, z, cb->loop_closure_translation_weight, cb->loop_closure_rotation_weight, 1);
+    g->loop_closures++;
+    g->travel_at_last_loop_m = g->travel_m;
+    return 1;
+}
+
 /* Matches node ni against the chain around earlier node ci; adds a loop constraint ci -> ni. */
 static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
 {
@@ -384,10 +620,22 @@ static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
     render_target(g, first, last, cn->global_pose);
     uint32_t n = lc_point_set(g, &g->nodes[ni]);
     if (n < 3) return 0;
-    /* The pose error to search over grows with the travel since the map was last tied together by a
-     * loop closure: the windows start small (cheap) and widen up to the configured maxima. */
-    double drift = g->travel_m - g->travel_at_last_loop_m;
-    float lin = (float)(1.0 + 0.05 * drift), ang = (float)(0.1 + 0.005 * drift);
+    /* The pose error to search over grows with the graph distance between the two (the travel the
+     * prediction has drifted over): with the gate on, the windows are the gate's region; else they
+     * start small (cheap) and widen with the travel since the last closure. Both up to the
+     * configured maxima. */
+    double path = g->nodes[ni].travel_m - cn->travel_m;
+    double drift = graph_distance(g, ci, ni, path > 0.0 ? path : 0.0);
+    float lin, ang;
+    if (cb->gate_chi2 > 0.0f) {
+        double k = sqrt((double)cb->gate_chi2);
+        lin = (float)(k * (cb->gate_translation_sigma_m + cb->gate_translation_drift * drift));
+        ang = (float)(k * (cb->gate_rotation_sigma_rad + cb->gate_rotation_drift_rad * drift));
+    } else {
+        double since = g->travel_m - g->travel_at_last_loop_m;
+        lin = (float)(1.0 + 0.05 * since);
+        ang = (float)(0.1 + 0.005 * since);
+    }
     if (lin > cb->linear_search_window_m) lin = cb->linear_search_window_m;
     if (ang > cb->angular_search_window_rad) ang = cb->angular_search_window_rad;
     g->loop_searches++;
@@ -397,11 +645,27 @@ static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
     rs_refine_options_t ro = {20.0f, 10.0f, 1.0f, 10};
     float score = 0.0f;
     rs_pose2_t refined = rs_refine_pose(rs_sample_grid8, &g->target, g->lc_points, n, r.pose, r.pose, &ro, &score);
-    add_edge(g, ci, ni, rs_pose_between(cn->global_pose, refined), cb->loop_closure_translation_weight,
-             cb->loop_closure_rotation_weight, 1);
-    g->loop_closures++;
-    g->travel_at_last_loop_m = g->travel_m;
-    return 1;
+    const double gc = gate_chi2(g, ni, drift, refined);
+    const int refused = cb->gate_chi2 > 0.0f && gc > cb->gate_chi2;
+    if (refused) {
+        g->loop_rejected_gate++;
+        return consensus(g, ni, ci, refined, score);
+    }
+    return accept_closure(g, ni, ci, rs_pose_between(cn->global_pose, refined), score);
+}
+
+rs_status_t rs_graph_offer_loop(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2_t matched, float score)
+{
+    RS_VERIFY(ci < ni && ni < g->num_nodes, RS_ERR_INVALID_ARG);
+    RS_VERIFY(g->num_edges < g->cfg.max_constraints, RS_ERR_CAPACITY);
+    const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
+    double path = g->nodes[ni].travel_m - g->nodes[ci].travel_m;
+    double d = graph_distance(g, ci, ni, path > 0.0 ? path : 0.0);
+    if (cb->gate_chi2 > 0.0f && gate_chi2(g, ni, d, matched) > cb->gate_chi2) {
+        g->loop_rejected_gate++;
+        return consensus(g, ni, ci, matched, score) > 0 ? 1 : 0;
+    }
+    return (rs_status_t)accept_closure(g, ni, ci, rs_pose_between(g->nodes[ci].global_pose, matched), score);
 }
 
 /* Up to two attempts per sampled node: the nearest earlier node, and the nearest from another
@@ -412,10 +676,11 @@ static uint32_t search_loops(rs_graph_t *g, uint32_t ni)
     if (!sampler_pulse(g, cb->sampling_ratio)) return 0;
     g->nodes[ni].searched = 1;
     uint32_t added = 0;
-    int32_t c1 = nearest_earlier(g, ni, -1, 0);
+    int32_t c1 = nearest_earlier(g, ni, -1, 0, 0.0);
     if (c1 < 0) return 0;
     added += try_loop_closure(g, ni, (uint32_t)c1);
-    int32_t c2 = nearest_earlier(g, ni, c1, 4u * cb->chain_half_length + 1u);
+    /* The second from another pass: far from both in travel, so it ties in an older part of the map. */
+    int32_t c2 = nearest_earlier(g, ni, c1, 4u * cb->chain_half_length + 1u, cb->other_pass_travel_m);
     if (c2 >= 0) added += try_loop_closure(g, ni, (uint32_t)c2);
     return added;
 }
@@ -423,10 +688,8 @@ static uint32_t search_loops(rs_graph_t *g, uint32_t ni)
 /* ---------------------------------------------------------------------------------------------
  * Optimisation */
 
-static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
+static rs_status_t solve(rs_graph_t *g, uint32_t iterations)
 {
-    if (g->num_nodes < 2 || g->num_edges == 0 || iterations == 0) return RS_OK;
-    for (uint32_t i = 0; i < g->num_nodes; ++i) g->solve_poses[i] = g->nodes[i].global_pose;
     /* The solver runs max_num_iterations per call; longer solves are repeated calls. */
     uint32_t per_call = g->cfg.optimization.max_num_iterations;
     for (uint32_t done = 0; done < iterations; done += per_call) {
@@ -434,6 +697,57 @@ static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
         rs_status_t st = rs_pgsolve_solve(g->solver, g->solve_poses, g->num_nodes, g->edges, g->num_edges, 0, &rep);
         if (st != RS_OK) return st;
         if (rep.converged) break;
+    }
+    return RS_OK;
+}
+
+/* Residual of every accepted loop closure at solve_poses, in the information it was added with. */
+static void loop_residuals(rs_graph_t *g)
+{
+    for (uint32_t k = 0; k < g->num_loops; ++k) {
+        loop_rec_t *lr = &g->loops[k];
+        const rs_pg_edge_t *e = &g->edges[lr->edge];
+        rs_pose2_t z = {e->dx_m, e->dy_m, e->dyaw_rad};
+        rs_pose2_t d = rs_pose_between(z, rs_pose_between(g->solve_poses[e->from], g->solve_poses[e->to]));
+        double t2 = d.x_m * d.x_m + d.y_m * d.y_m;
+        lr->residual_m = (float)sqrt(t2);
+        lr->residual_rad = (float)fabs(d.yaw_rad);
+        lr->chi2 = (float)(lr->info_t * t2 + lr->info_r * d.yaw_rad * d.yaw_rad);
+    }
+}
+
+/* Hard switchable constraints: a closure the optimised graph cannot satisfy (chi^2 above
+ * loop_residual_chi2) is switched off, one switched off earlier comes back when the graph now
+ * agrees with it (below a quarter of that). Returns how many changed. */
+static uint32_t update_switches(rs_graph_t *g)
+{
+    const double on = 0.25 * g->cfg.optimization.loop_residual_chi2, off = g->cfg.optimization.loop_residual_chi2;
+    uint32_t changed = 0;
+    for (uint32_t k = 0; k < g->num_loops; ++k) {
+        loop_rec_t *lr = &g->loops[k];
+        uint32_t want = lr->active ? (double)lr->chi2 <= off : (double)lr->chi2 <= on;
+        if (want == lr->active) continue;
+        lr->active = want;
+        rs_pg_edge_t *e = &g->edges[lr->edge];
+        e->info[0] = e->info[3] = want ? lr->info_t : 0.0;
+        e->info[5] = want ? lr->info_r : 0.0;
+        changed++;
+    }
+    return changed;
+}
+
+static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
+{
+    if (g->num_nodes < 2 || g->num_edges == 0 || iterations == 0) return RS_OK;
+    for (uint32_t i = 0; i < g->num_nodes; ++i) g->solve_poses[i] = g->nodes[i].global_pose;
+    rs_status_t st = solve(g, iterations);
+    if (st != RS_OK) return st;
+    loop_residuals(g);
+    if (g->cfg.optimization.loop_residual_chi2 > 0.0f) {
+        for (uint32_t round = 0; round < 3 && update_switches(g) > 0; ++round) {
+            if ((st = solve(g, iterations)) != RS_OK) return st;
+            loop_residuals(g);
+        }
     }
     for (uint32_t i = 0; i < g->num_nodes; ++i) g->nodes[i].global_pose = g->solve_poses[i];
     const node_t *last = &g->nodes[g->num_nodes - 1];
@@ -512,6 +826,7 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     const rs_pose2_t predicted = predict(g, in);
     rs_pose2_t pose = predicted;
     float score = 0.0f;
+    uint32_t matched = 0;
     int32_t os = older_slot(g);
     if (os >= 0 && g->slots[os].num_inserted > 0) {
         const rs_grid_t *gr = &g->active[os];
@@ -539,6 +854,7 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
             anchor.y_m = predicted.y_m;
         }
         pose = rs_refine_pose(rs_sample_grid16, gr, in->points, n, pose, anchor, &ro, &score);
+        matched = 1;
     }
     int insert = motion_exceeds(g, in, pose);
     if (insert) {
@@ -575,6 +891,7 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     nd->odom = in->odom;
     nd->has_odom = in->has_odom;
     nd->searched = 0;
+    nd->travel_m = g->travel_m;
     nd->first_point = g->points_used;
     nd->num_points = n;
     memcpy(&g->points[g->points_used], in->points, sizeof(rs_point2f_t) * n);
@@ -588,9 +905,21 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
                                             g->touched, g->touched_cap, &skipped);
         g->slots[slot].num_inserted++;
     }
+    if (matched) {
+        g->scored_nodes++;
+        if (score < c->health.low_score) g->low_score_nodes++;
+    }
     if (ni > 0) {
         /* Consecutive nodes: the local SLAM motion, and (weaker) the odometry. */
         const node_t *prev = &g->nodes[ni - 1];
+        if (nd->has_odom && prev->has_odom) {
+            /* Health evidence: matching and odometry disagreeing beyond the odometry's noise model. */
+            rs_pose2_t d = rs_pose_between(rs_pose_between(prev->odom, nd->odom), rs_pose_between(prev->local_pose, pose));
+            double chi2 = (double)c->optimization.odometry_translation_weight * (d.x_m * d.x_m + d.y_m * d.y_m) +
+                          (double)c->optimization.odometry_rotation_weight * d.yaw_rad * d.yaw_rad;
+            g->odom_steps++;
+            if (chi2 > c->health.odom_chi2) g->odom_disagree++;
+        }
         add_edge(g, ni - 1, ni, rs_pose_between(prev->local_pose, pose), c->optimization.local_slam_translation_weight,
                  c->optimization.local_slam_rotation_weight, 0);
         if (nd->has_odom && prev->has_odom && c->optimization.odometry_translation_weight > 0.0f) {
@@ -629,21 +958,39 @@ rs_status_t rs_graph_finish(rs_graph_t *g)
     g->finished_trajectory = 1;
     if (g->cfg.optimization.optimize_every_n_nodes == 0 || g->num_nodes == 0) return RS_OK;
     rs_status_t st = optimize(g, g->cfg.optimization.max_num_final_iterations);
-    if (st != RS_OK || !g->cfg.constraint_builder.final_sweep) return st;
-    /* Final sweep: with the whole trajectory tied together, every node not searched on the way
-     * is matched once against its nearest earlier pass, with the small windows of a fresh closure. */
-    uint32_t added = 0;
-    for (uint32_t ni = 0; ni < g->num_nodes; ++ni) {
-        if (g->nodes[ni].searched) continue;
-        g->travel_at_last_loop_m = g->travel_m; /* no drift to allow for: the smallest windows */
-        int32_t c1 = nearest_earlier(g, ni, -1, 0);
-        if (c1 >= 0) added += try_loop_closure(g, ni, (uint32_t)c1);
+    if (st == RS_OK && g->cfg.constraint_builder.final_sweep) {
+        /* Final sweep: with the whole trajectory tied together, every node not searched on the way
+         * is matched once against its nearest earlier pass, with the small windows of a fresh closure. */
+        uint32_t added = 0;
+        for (uint32_t ni = 0; ni < g->num_nodes; ++ni) {
+            if (g->nodes[ni].searched) continue;
+            g->travel_at_last_loop_m = g->travel_m; /* no drift to allow for: the smallest windows */
+            int32_t c1 = nearest_earlier(g, ni, -1, 0, 0.0);
+            if (c1 >= 0) added += try_loop_closure(g, ni, (uint32_t)c1);
+        }
+        if (added > 0) st = optimize(g, g->cfg.optimization.max_num_final_iterations);
     }
-    if (added == 0) return RS_OK;
-    return optimize(g, g->cfg.optimization.max_num_final_iterations);
+    return st;
 }
 
 uint32_t rs_graph_num_nodes(const rs_graph_t *g) { return g->num_nodes; }
+
+uint32_t rs_graph_num_loops(const rs_graph_t *g) { return g->num_loops; }
+
+rs_status_t rs_graph_loop(const rs_graph_t *g, uint32_t i, rs_loop_closure_t *out)
+{
+    RS_VERIFY(i < g->num_loops, RS_ERR_INVALID_ARG);
+    const loop_rec_t *lr = &g->loops[i];
+    const rs_pg_edge_t *e = &g->edges[lr->edge];
+    out->from_node = e->from;
+    out->to_node = e->to;
+    out->score = lr->score;
+    out->residual_m = lr->residual_m;
+    out->residual_rad = lr->residual_rad;
+    out->chi2 = lr->chi2;
+    out->active = lr->active;
+    return RS_OK;
+}
 
 rs_status_t rs_graph_node(const rs_graph_t *g, uint32_t i, uint64_t *stamp_us, rs_pose2_t *pose)
 {
@@ -691,6 +1038,27 @@ void rs_graph_fill_stats(const rs_graph_t *g, rs_slam_stats_t *s)
     s->optimizations = g->optimizations;
     s->loop_closures_skipped = g->loop_skipped_capacity;
     s->points_outside_submap = g->points_outside;
+    s->loop_closures_rejected = g->loop_rejected_gate - g->loop_consensus;
+    s->loop_closures_consensus = g->loop_consensus;
+    s->low_score_nodes = g->low_score_nodes;
+    s->scored_nodes = g->scored_nodes;
+    s->odom_steps = g->odom_steps;
+    s->odom_disagreements = g->odom_disagree;
+    double sum2 = 0.0;
+    uint32_t active = 0;
+    for (uint32_t k = 0; k < g->num_loops; ++k) {
+        const loop_rec_t *lr = &g->loops[k];
+        if (!lr->active) {
+            s->loop_closures_switched_off++;
+            continue;
+        }
+        active++;
+        sum2 += (double)lr->residual_m * lr->residual_m;
+        if (lr->residual_m > s->loop_residual_max_m) s->loop_residual_max_m = lr->residual_m;
+        if (lr->chi2 > s->loop_chi2_max) s->loop_chi2_max = lr->chi2;
+        if (lr->chi2 > g->cfg.health.loop_chi2) s->loop_closures_strained++;
+    }
+    s->loop_residual_rms_m = active > 0 ? (float)sqrt(sum2 / active) : 0.0f;
     s->stored_points = g->points_used;
     s->constraints = g->num_edges;
 }

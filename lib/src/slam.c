@@ -206,6 +206,35 @@ rs_status_t rs_slam_finish(rs_slam_t *s)
     }
 }
 
+/* Grade one rate against its two thresholds: 0 ok, 1 suspect, 2 broken. */
+static uint32_t grade(double rate, float suspect, float broken)
+{
+    return rate > (double)broken ? 2u : rate > (double)suspect ? 1u : 0u;
+}
+
+/* The verdict from the run's own evidence. Rates over few samples are not evidence: the loop rate
+ * is over at least 10 closures, the others over at least 20 nodes. */
+static void health_verdict(const rs_health_config_t *h, rs_slam_stats_t *st)
+{
+    uint32_t closures = st->loop_closures > 10u ? st->loop_closures : 10u;
+    double loops = (double)st->loop_closures_strained / closures;
+    double low = st->scored_nodes >= 20u ? (double)st->low_score_nodes / st->scored_nodes : 0.0;
+    double odom = st->odom_steps >= 20u ? (double)st->odom_disagreements / st->odom_steps : 0.0;
+    uint32_t gl = grade(loops, h->loop_rate_suspect, h->loop_rate_broken);
+    uint32_t gs = grade(low, h->low_score_rate_suspect, h->low_score_rate_broken);
+    uint32_t go = grade(odom, h->odom_rate_suspect, h->odom_rate_broken);
+    /* Matches that passed min_score but that the graph refused or switched off. */
+    uint32_t matches = st->loop_closures + st->loop_closures_rejected;
+    uint32_t disputed = st->loop_closures_rejected + st->loop_closures_switched_off;
+    double dis = (double)disputed / (matches > 10u ? matches : 10u);
+    uint32_t gd = grade(dis, h->disputed_rate_suspect, h->disputed_rate_broken);
+    st->health_flags = (gs ? RS_HEALTH_LOW_SCORE : 0u) | (go ? RS_HEALTH_ODOMETRY : 0u) | (gl ? RS_HEALTH_LOOPS : 0u) |
+                       (gd ? RS_HEALTH_DISPUTED : 0u);
+    uint32_t worst = gl > gs ? gl : gs;
+    if (go > worst) worst = go;
+    st->health = worst > gd ? worst : gd;
+}
+
 void rs_slam_get_stats(const rs_slam_t *s, rs_slam_stats_t *st)
 {
     RS_ASSERT(s != NULL && st != NULL);
@@ -228,9 +257,27 @@ void rs_slam_get_stats(const rs_slam_t *s, rs_slam_stats_t *st)
     case RS_ALGORITHM_HECTOR: rs_hector_fill_stats(s->fe.hector, st); break;
     default: rs_rbpf_fill_stats(s->fe.rbpf, st); break;
     }
+    health_verdict(&s->cfg.health, st);
 }
 
 rs_pose2_t rs_slam_current_pose(const rs_slam_t *s) { return s->current_pose; }
+
+rs_graph_t *rs_slam_graph(rs_slam_t *s)
+{
+    return s->cfg.algorithm == RS_ALGORITHM_GRAPH ? s->fe.graph : NULL;
+}
+
+uint32_t rs_slam_num_loop_closures(const rs_slam_t *s)
+{
+    return s->cfg.algorithm == RS_ALGORITHM_GRAPH ? rs_graph_num_loops(s->fe.graph) : 0u;
+}
+
+rs_status_t rs_slam_loop_closure(const rs_slam_t *s, uint32_t i, rs_loop_closure_t *out)
+{
+    RS_VERIFY(s != NULL && out != NULL, RS_ERR_INVALID_ARG);
+    RS_VERIFY(s->cfg.algorithm == RS_ALGORITHM_GRAPH, RS_ERR_INVALID_ARG);
+    return rs_graph_loop(s->fe.graph, i, out);
+}
 
 uint32_t rs_slam_num_nodes(const rs_slam_t *s)
 {

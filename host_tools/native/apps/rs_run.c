@@ -386,6 +386,55 @@ static int write_trajectory(const rs_slam_t *slam, const char *path, const loade
     return 0;
 }
 
+static const char *health_name(uint32_t h)
+{
+    return h == RS_HEALTH_BROKEN ? "broken" : h == RS_HEALTH_SUSPECT ? "suspect" : "ok";
+}
+
+static double rate(uint32_t k, uint32_t n) { return n > 0 ? (double)k / n : 0.0; }
+
+/* The map-health verdict and its evidence (thresholds: the health.* keys, docs/core.md). */
+static void print_health(const rs_slam_stats_t *s)
+{
+    printf("loop checks    %u refused by the prediction gate (%u more accepted by consensus), %u switched off "
+           "after optimisation\n", s->loop_closures_rejected, s->loop_closures_consensus, s->loop_closures_switched_off);
+    printf("loop residuals rms %.3f m, max %.3f m, max chi2 %.1f; %u strained\n", (double)s->loop_residual_rms_m,
+           (double)s->loop_residual_max_m, (double)s->loop_chi2_max, s->loop_closures_strained);
+    printf("health         %s%s%s%s%s (low-score matches %u/%u, odometry disagreements %u/%u)\n",
+           health_name(s->health), (s->health_flags & RS_HEALTH_LOOPS) ? " [strained loop closures]" : "",
+           (s->health_flags & RS_HEALTH_LOW_SCORE) ? " [low-score matches]" : "",
+           (s->health_flags & RS_HEALTH_ODOMETRY) ? " [odometry disagrees]" : "",
+           (s->health_flags & RS_HEALTH_DISPUTED) ? " [closures disputed]" : "", s->low_score_nodes, s->scored_nodes,
+           s->odom_disagreements, s->odom_steps);
+}
+
+/* The same as JSON fields (after a comma), and every accepted loop closure as
+ * [from, to, score, residual_m, residual_rad, chi2, active]. */
+static void print_health_json(FILE *f, const rs_slam_t *slam, const rs_slam_stats_t *s)
+{
+    fprintf(f,
+            ", \"health\": \"%s\", \"health_flags\": %u, \"loop_closures_rejected\": %u, "
+            "\"loop_closures_switched_off\": %u, \"loop_closures_strained\": %u, \"loop_residual_rms_m\": %.6g, "
+            "\"loop_residual_max_m\": %.6g, \"loop_chi2_max\": %.6g, \"low_score_nodes\": %u, \"scored_nodes\": %u, "
+            "\"low_score_rate\": %.6g, \"odom_disagreements\": %u, \"odom_steps\": %u, \"odom_disagreement_rate\": %.6g, "
+            "\"strained_loop_rate\": %.6g, \"loop_closures_consensus\": %u, \"disputed_loop_rate\": %.6g, "
+            "\"loop_closure_log\": [",
+            health_name(s->health), s->health_flags, s->loop_closures_rejected, s->loop_closures_switched_off,
+            s->loop_closures_strained, (double)s->loop_residual_rms_m, (double)s->loop_residual_max_m,
+            (double)s->loop_chi2_max, s->low_score_nodes, s->scored_nodes, rate(s->low_score_nodes, s->scored_nodes),
+            s->odom_disagreements, s->odom_steps, rate(s->odom_disagreements, s->odom_steps),
+            rate(s->loop_closures_strained, s->loop_closures), s->loop_closures_consensus,
+            rate(s->loop_closures_rejected + s->loop_closures_switched_off, s->loop_closures + s->loop_closures_rejected));
+    uint32_t nl = rs_slam_num_loop_closures(slam);
+    for (uint32_t i = 0; i < nl; ++i) {
+        rs_loop_closure_t lc;
+        if (rs_slam_loop_closure(slam, i, &lc) != RS_OK) break;
+        fprintf(f, "%s[%u, %u, %.4f, %.5f, %.6f, %.4g, %u]", i ? ", " : "", lc.from_node, lc.to_node, (double)lc.score,
+                (double)lc.residual_m, (double)lc.residual_rad, (double)lc.chi2, lc.active);
+    }
+    fprintf(f, "]");
+}
+
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -512,6 +561,7 @@ int main(int argc, char **argv)
         }
         printf("wall time      %.3f s (median of %u)\nscans/s        %.1f\narena bytes    %zu (used %llu)\n", median,
                o.repeat, sps, bytes, (unsigned long long)s->arena_used_bytes);
+        print_health(s);
     }
     if (o.json_out) {
         FILE *f = fopen(o.json_out, "w");
@@ -534,7 +584,7 @@ int main(int argc, char **argv)
                 "\"shared_history_nodes\": %u, "
                 "\"time_policy\": \"%s\", \"scans_without_odom\": %u, \"stored_points\": %llu, "
                 "\"constraints\": %u, \"scans_odometry_only\": %llu, \"scans_range_declared\": %u, \"declared_max_range_m\": [%.6g, %.6g], "
-                "\"inferred_max_range_m\": %.6g, \"no_return_ranges\": %u}\n",
+                "\"inferred_max_range_m\": %.6g, \"no_return_ranges\": %u",
                 sps, bytes, (unsigned long long)s->beams_in, (unsigned long long)s->beams_invalid,
                 (unsigned long long)s->beams_no_return,
                 (unsigned long long)s->beams_out_of_range, (unsigned long long)s->beams_low_amplitude,
@@ -543,6 +593,8 @@ int main(int argc, char **argv)
                 (unsigned long long)s->stored_points, s->constraints, (unsigned long long)s->scans_odometry_only, ls.scans_range_declared,
                 (double)ls.declared_max_range_min_m, (double)ls.declared_max_range_max_m,
                 (double)ls.inferred_max_range_m, ls.no_return_ranges);
+        print_health_json(f, slam, s);
+        fprintf(f, "}\n");
         fclose(f);
     }
     return rc;

@@ -88,6 +88,16 @@ typedef struct rs_constraint_builder_config {
     uint32_t min_index_gap;     /* nodes this close in sequence are never candidates */
     uint32_t grid_size_cells;   /* capacity: side of the rendered target grid */
     uint32_t final_sweep;       /* 1: at finish, every node not searched is matched once */
+    /* Verification against the graph's prediction (docs/core.md): a match is refused when its
+     * offset from where the current graph puts the node has chi^2 above gate_chi2 (0 = off), with
+     * sigma = gate_*_sigma + gate_*_drift x d, d the graph distance (travel along the graph, loop
+     * closures counting nothing) from the candidate to the node; the search windows are that gate. */
+    float gate_chi2;
+    float gate_translation_sigma_m;
+    float gate_translation_drift;    /* m of sigma per m travelled */
+    float gate_rotation_sigma_rad;
+    float gate_rotation_drift_rad;   /* rad of sigma per m travelled */
+    float other_pass_travel_m;       /* the second candidate is at least this far in travel from ni and the first */
 } rs_constraint_builder_config_t;
 
 typedef struct rs_optimization_config {
@@ -99,6 +109,9 @@ typedef struct rs_optimization_config {
     float odometry_rotation_weight;
     uint32_t max_num_iterations;
     uint32_t max_num_final_iterations;
+    /* After each optimisation, loop closures whose chi^2 (in their own information) exceeds this
+     * are switched off and the graph is solved again; 0 = off. */
+    float loop_residual_chi2;
 } rs_optimization_config_t;
 
 typedef struct rs_hector_config {
@@ -131,6 +144,22 @@ typedef struct rs_rbpf_config {
     uint32_t trajectory;   /* rs_rbpf_trajectory_t: which node poses are reported */
 } rs_rbpf_config_t;
 
+/* Thresholds of the map-health verdict (rs_slam_stats_t.health; docs/core.md). Rates are
+ * fractions of nodes (or of accepted loop closures); "suspect" at the first, "broken" at the second. */
+typedef struct rs_health_config {
+    float low_score;              /* a local match scoring below this is a low-score match */
+    float low_score_rate_suspect;
+    float low_score_rate_broken;
+    float odom_chi2;              /* an odometry step disagreeing beyond this chi^2 (odometry weights) */
+    float odom_rate_suspect;
+    float odom_rate_broken;
+    float loop_chi2;              /* an accepted closure above this chi^2 after optimisation is strained */
+    float loop_rate_suspect;
+    float loop_rate_broken;
+    float disputed_rate_suspect;  /* matches refused or switched off, per match that passed min_score */
+    float disputed_rate_broken;
+} rs_health_config_t;
+
 typedef struct rs_config {
     uint32_t algorithm; /* rs_algorithm_t */
     uint32_t seed;
@@ -146,6 +175,7 @@ typedef struct rs_config {
     rs_optimization_config_t optimization;
     rs_hector_config_t hector;
     rs_rbpf_config_t rbpf;
+    rs_health_config_t health;
 } rs_config_t;
 
 /* FILLS *cfg with the documented defaults (see rs_config_keys). Never fails. */

@@ -55,7 +55,34 @@ typedef struct rs_slam_stats {
     uint32_t shared_history_nodes;  /* RBPF: leading nodes every particle's history shares: their
                                      * drift is one hypothesis, which no later loop can re-weigh */
     uint64_t arena_used_bytes;
+    /* Loop-closure verification (graph; docs/core.md). */
+    uint32_t loop_closures_rejected;     /* matches refused by the gate against the graph's prediction */
+    uint32_t loop_closures_switched_off; /* accepted, then off: the optimised graph cannot satisfy them */
+    uint32_t loop_closures_strained;     /* on, but above health.loop_chi2 after the latest optimisation */
+    float loop_residual_rms_m;           /* translation residual of the closures that are on */
+    float loop_residual_max_m;
+    float loop_chi2_max;
+    /* Health evidence and verdict (docs/core.md): computed from the run's own figures. */
+    uint32_t scored_nodes;               /* nodes that were locally matched */
+    uint32_t low_score_nodes;            /* ... scoring below health.low_score */
+    uint32_t odom_steps;                 /* node steps with odometry at both ends */
+    uint32_t odom_disagreements;         /* ... where matching and odometry disagree beyond health.odom_chi2 */
+    uint32_t loop_closures_consensus;    /* refused by the gate, then accepted by consensus (counted in
+                                          * loop_closures, not in loop_closures_rejected) */
+    uint32_t health;                     /* rs_health_t */
+    uint32_t health_flags;               /* RS_HEALTH_* bits: which evidence is past its suspect threshold */
 } rs_slam_stats_t;
+
+/* The map-health verdict (rs_slam_stats_t.health). */
+typedef enum rs_health {
+    RS_HEALTH_OK = 0,
+    RS_HEALTH_SUSPECT = 1, /* some evidence past its suspect threshold */
+    RS_HEALTH_BROKEN = 2   /* some evidence past its broken threshold: the map is probably wrong */
+} rs_health_t;
+#define RS_HEALTH_LOW_SCORE 1u  /* health_flags: too many low-score local matches */
+#define RS_HEALTH_ODOMETRY 2u   /* ... matching disagrees with odometry too often */
+#define RS_HEALTH_LOOPS 4u      /* ... accepted closures strained after optimisation */
+#define RS_HEALTH_DISPUTED 8u   /* ... many matches refused by the gate or switched off */
 
 /* What happened to one scan. */
 typedef struct rs_scan_result {
@@ -134,6 +161,22 @@ rs_status_t rs_slam_map_bounds(const rs_slam_t *slam, float resolution_m, uint32
 /* Renders all nodes' stored points at their optimised poses into raster (hits and misses,
  * log-odds, thresholded). BORROWS raster's buffers for the call. O(nodes x points x ray). */
 rs_status_t rs_slam_render_map(const rs_slam_t *slam, rs_map_raster_t *raster);
+
+/* One accepted loop closure (graph front-end), with its state after the latest optimisation. */
+typedef struct rs_loop_closure {
+    uint32_t from_node;  /* the earlier node */
+    uint32_t to_node;
+    float score;         /* match score, 0..1 */
+    float residual_m;    /* translation residual at the current poses */
+    float residual_rad;
+    float chi2;          /* residual in the closure's information */
+    uint32_t active;     /* 0: switched off (optimization_problem.loop_residual_chi2) */
+} rs_loop_closure_t;
+
+/* Number of loop closures accepted so far (0 for the Hector and RBPF front-ends), and closure i
+ * in the order accepted: FILLS *out; RS_ERR_INVALID_ARG for i out of range. O(1). */
+uint32_t rs_slam_num_loop_closures(const rs_slam_t *slam);
+rs_status_t rs_slam_loop_closure(const rs_slam_t *slam, uint32_t i, rs_loop_closure_t *out);
 
 #ifdef __cplusplus
 }

@@ -50,6 +50,15 @@ typedef struct rs_frontend_input {
     void rs_##fe##_fill_stats(const rs_##fe##_t *f, rs_slam_stats_t *stats)
 
 RS_DECLARE_FRONTEND(graph);
+/* The graph's accepted loop closures, in the order accepted (rs_slam_loop_closure). */
+uint32_t rs_graph_num_loops(const rs_graph_t *g);
+rs_status_t rs_graph_loop(const rs_graph_t *g, uint32_t i, rs_loop_closure_t *out);
+/* Tests: offers the graph a loop closure as if a match had put node ni at `matched` (global frame)
+ * against earlier node ci; it goes through the same verification. Returns 1 accepted, 0 refused
+ * by the gate, or RS_ERR_INVALID_ARG / RS_ERR_CAPACITY. */
+rs_status_t rs_graph_offer_loop(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2_t matched, float score);
+/* Tests: the graph front-end of a slam instance (NULL for the others). */
+rs_graph_t *rs_slam_graph(rs_slam_t *slam);
 RS_DECLARE_FRONTEND(hector);
 RS_DECLARE_FRONTEND(rbpf);
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..profiles.keys import ALGORITHMS
 from ..profiles.text import load_parameters, normalise
-from ..slam_runner import run_slam
+from ..slam_runner import RunResult, run_slam
 from ..tum import convert_trajectory
 
 EPILOG = """examples:
@@ -24,6 +24,10 @@ TUM the same poses as `stamp x y z qx qy qz qw` (z = 0, rotation about z), what 
 A reading at or beyond the maximum range the log declares is "no return", never a wall
 (`rangeslam log-info LOG` shows what the log declares). Exit status 3: scans were refused because
 a capacity ran out; the message names the key and a value that fits (or use --size-for-log).
+Every run prints a health verdict (ok, suspect, broken) from its own evidence: loop closures the
+optimised graph strains, low-score local matches, matching that disagrees with odometry beyond its
+noise model (thresholds: the health.* keys, docs/core.md). With --strict the exit status is 4 when
+the verdict is not ok.
 `rs_run --list-keys` (in build/bin) lists every parameter with its bounds and default.
 """
 
@@ -49,6 +53,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "by default the log's maximum_range / PARAM robot_front_laser_max is honoured")
     p.add_argument("--size-for-log", action="store_true",
                    help="size capacity.* from a pre-pass over the log (prints the sizes), then map")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with status 4 when the map-health verdict is suspect or broken")
     p.set_defaults(func=run)
 
 
@@ -71,11 +77,15 @@ def run(args: argparse.Namespace) -> int:
         Path(args.tum_out).parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="rangeslam-run-") as tmp:
         traj_out = args.traj_out or (str(Path(tmp) / "traj.txt") if args.tum_out else None)
-        _run(args, params, traj_out)
+        result = _run(args, params, traj_out)
+    health = result.figures.get("health", "ok")
+    if args.strict and health != "ok":
+        print(f"rangeslam run: map health is {health} (--strict)")
+        return 4
     return 0
 
 
-def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> None:
+def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> RunResult:
     algorithm = ALGORITHMS[args.algorithm] if args.algorithm else None
     result = run_slam(args.log, map_out=args.map_out, traj_out=traj_out, params=params, seed=args.seed,
                       algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
@@ -92,3 +102,4 @@ def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> None:
             raise InputError("the run wrote no trajectory to convert to TUM")
         n = convert_trajectory(traj_out, args.tum_out)
         print(f"tum trajectory {args.tum_out} ({n} poses)")
+    return result
