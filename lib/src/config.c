@@ -111,6 +111,7 @@ static const rs_config_key_t k_keys[] = {
     F32(138, "health.loop_rate_broken", health.loop_rate_broken, 0.0, 1.0, 0.15, "health: broken above this fraction of strained closures"),
     F32(139, "health.disputed_rate_suspect", health.disputed_rate_suspect, 0.0, 1.0, 0.15, "health: suspect above this fraction of matches refused by the gate or switched off"),
     F32(140, "health.disputed_rate_broken", health.disputed_rate_broken, 0.0, 1.0, 0.3, "health: broken above this fraction of matches refused by the gate or switched off"),
+    U32(141, "health.loop_count_suspect", health.loop_count_suspect, 0, 1000000, 5, "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

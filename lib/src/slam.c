@@ -221,6 +221,8 @@ static void health_verdict(const rs_health_config_t *h, rs_slam_stats_t *st)
     double low = st->scored_nodes >= 20u ? (double)st->low_score_nodes / st->scored_nodes : 0.0;
     double odom = st->odom_steps >= 20u ? (double)st->odom_disagreements / st->odom_steps : 0.0;
     uint32_t gl = grade(loops, h->loop_rate_suspect, h->loop_rate_broken);
+    /* A few places where the map disagrees with itself are evidence however many closures agree. */
+    if (gl == 0u && h->loop_count_suspect > 0u && st->loop_closures_strained >= h->loop_count_suspect) gl = 1u;
     uint32_t gs = grade(low, h->low_score_rate_suspect, h->low_score_rate_broken);
     uint32_t go = grade(odom, h->odom_rate_suspect, h->odom_rate_broken);
     /* Matches that passed min_score but that the graph refused or switched off. */

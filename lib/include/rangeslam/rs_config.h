@@ -158,6 +158,7 @@ typedef struct rs_health_config {
     float loop_rate_broken;
     float disputed_rate_suspect;  /* matches refused or switched off, per match that passed min_score */
     float disputed_rate_broken;
+    uint32_t loop_count_suspect;  /* suspect also at this many strained closures, whatever the rate; 0 = off */
 } rs_health_config_t;
 
 typedef struct rs_config {

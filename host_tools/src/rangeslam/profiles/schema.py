@@ -222,6 +222,8 @@ KEYS: tuple[Key, ...] = (
         "health: suspect above this fraction of matches refused by the gate or switched off"),
     Key(140, "health.disputed_rate_broken", "f32", 0, 1, 0.29999999999999999,
         "health: broken above this fraction of matches refused by the gate or switched off"),
+    Key(141, "health.loop_count_suspect", "u32", 0, 1000000, 5,
+        "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
 )
 
 SENSORS: dict[str, int] = {
