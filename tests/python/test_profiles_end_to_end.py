@@ -155,24 +155,17 @@ def run_map_of_capture(cap: Path, profile: Path, out: Path, *extra: str) -> Path
 
 
 def same_map(device_map: dict, run_pgm: Path) -> bool:
-    """The device's map equals rs_run's bit for bit. rs_run pads its raster by 10 unknown cells and
-    rangeslamd by 4: the device's map must be rs_run's window without 6 cells each side, those cells
-    unknown, and the origins 6 cells apart."""
+    """The device's map equals rs_run's bit for bit: the same cells (both pad by RS_MAP_MARGIN_CELLS)
+    and the same origin."""
     dev_pgm = Path(device_map["path"])
     dev, run = read_pgm(dev_pgm)[0], read_pgm(run_pgm)[0]
-    pad = 6
-    if run.shape != (dev.shape[0] + 2 * pad, dev.shape[1] + 2 * pad):
-        return False
-    margin = run.copy()
-    margin[pad:-pad, pad:-pad] = 205
-    res = device_map["resolution"]
 
     def origin(pgm: Path) -> np.ndarray:
         line = next(ln for ln in pgm.with_suffix(".yaml").read_text().splitlines() if ln.startswith("origin:"))
         return np.array(yaml.safe_load(line.split(":", 1)[1])[:2])
 
-    return (np.array_equal(run[pad:-pad, pad:-pad], dev) and bool((margin == 205).all())
-            and np.allclose(origin(dev_pgm) - origin(run_pgm), pad * res, atol=1e-6))
+    return dev.shape == run.shape and np.array_equal(run, dev) and np.allclose(origin(dev_pgm), origin(run_pgm),
+                                                                             atol=1e-6)
 
 
 def test_tuned_profile_runs_on_the_device_and_maps_as_rangeslam_run(logs, tmp_path: Path, capsys) -> None:

@@ -101,7 +101,7 @@ static void write_map(const rs_device_t *dev, const char *prefix)
     float res = dev->active.submaps.resolution_m;
     uint32_t known = 0;
     uint32_t occupied = 0;
-    rs_status_t ok = rs_slam_map_bounds(dev->slam, res, 4, &r);
+    rs_status_t ok = rs_slam_map_bounds(dev->slam, res, RS_MAP_MARGIN_CELLS, &r);
     char path[512] = "";
     if (ok == RS_OK && r.width > 0 && r.height > 0 && (uint64_t)r.width * r.height < (1u << 28)) {
         r.cells = malloc((size_t)r.width * r.height);

@@ -322,7 +322,7 @@ static int write_map(const rs_slam_t *slam, const char *pgm_path, float res)
 {
     rs_map_raster_t r;
     memset(&r, 0, sizeof r);
-    rs_status_t st = rs_slam_map_bounds(slam, res, 10, &r);
+    rs_status_t st = rs_slam_map_bounds(slam, res, RS_MAP_MARGIN_CELLS, &r);
     if (st != RS_OK) {
         fprintf(stderr, "rs_run: no map to write: %s\n", rs_strerror(st));
         return -1;

@@ -153,6 +153,10 @@ typedef struct rs_map_raster {
     double origin_y_m;
 } rs_map_raster_t;
 
+/* The unknown border the host tools and the device daemon leave around a written map, so that
+ * both write the same raster of the same scans. */
+#define RS_MAP_MARGIN_CELLS 10u
+
 /* Bounds of everything mapped so far at `resolution_m`, plus a margin of `margin_cells`:
  * FILLS width, height and origin of *raster (cells/scratch untouched). */
 rs_status_t rs_slam_map_bounds(const rs_slam_t *slam, float resolution_m, uint32_t margin_cells,
