@@ -50,6 +50,23 @@ typedef struct rs_sensor_desc {
     rs_status_t (*encode)(void *enc, const rs_scan_t *scan, rs_emit_fn emit, void *emit_ctx);
 } rs_sensor_desc_t;
 
+/* The registry glue every byte-stream parser needs, once: PREFIX_feed (refuses units other than
+ * RS_UNIT_STREAM, or ALSO), PREFIX_scan and PREFIX_stats over TYPE's `stats` member. */
+#define RS_SENSOR_STREAM_GLUE(prefix, type, also_unit, feed_fn, get_scan_fn)                          \
+    static rs_status_t prefix##_feed(void *s, rs_unit_t unit, const uint8_t *d, size_t n, uint64_t t, \
+                                     size_t *c)                                                      \
+    {                                                                                                 \
+        RS_VERIFY(unit == RS_UNIT_STREAM || unit == (also_unit), RS_ERR_UNSUPPORTED);                 \
+        return feed_fn((type *)s, d, n, t, c);                                                        \
+    }                                                                                                 \
+    static void prefix##_scan(const void *s, rs_scan_t *scan) { get_scan_fn((const type *)s, scan); } \
+    static const rs_parser_stats_t *prefix##_stats(const void *s) { return &((const type *)s)->stats; }
+
+/* The descriptor fields that glue and a start command give, for a designated initializer. */
+#define RS_SENSOR_STREAM_FIELDS(prefix, cmd) \
+    .start_cmd = (cmd), .start_cmd_len = sizeof(cmd), .feed = prefix##_feed, .get_scan = prefix##_scan, \
+    .stats = prefix##_stats
+
 /* The registry, terminated by a NULL name. Static const data. */
 extern const rs_sensor_desc_t *const rs_sensors[];
 

@@ -407,27 +407,17 @@ static rs_status_t itof_encode(void *enc, const rs_scan_t *scan, rs_emit_fn emit
 static const uint8_t cmd_start[4] = {'R', 'S', 'G', 'O'};
 
 static void init_any(void *s) { rs_itof_init(s, NULL); }
-static rs_status_t feed_any(void *s, rs_unit_t unit, const uint8_t *d, size_t n, uint64_t t, size_t *c)
-{
-    RS_VERIFY(unit == RS_UNIT_STREAM || unit == RS_UNIT_DATAGRAM, RS_ERR_UNSUPPORTED);
-    return rs_itof_feed(s, d, n, t, c);
-}
-static void scan_any(const void *s, rs_scan_t *scan) { rs_itof_get_scan(s, scan); }
-static const rs_parser_stats_t *stats_any(const void *s) { return &((const rs_itof_t *)s)->stats; }
+RS_SENSOR_STREAM_GLUE(itof, rs_itof_t, RS_UNIT_DATAGRAM, rs_itof_feed, rs_itof_get_scan)
 
 const rs_sensor_desc_t rs_sensor_itof = {
     .name = "itof",
     .summary = "iToF depth frames over USB bulk (rangeslam framing), depth-to-scan per column",
     .unit = RS_UNIT_DATAGRAM,
-    .start_cmd = cmd_start,
-    .start_cmd_len = sizeof cmd_start,
+    RS_SENSOR_STREAM_FIELDS(itof, cmd_start),
     .state_bytes = sizeof(rs_itof_t),
     .enc_state_bytes = sizeof(itof_enc_t),
     .line_bytes_per_s = 224.0 * 172.0 * 4.0 * 30.0, /* 224 x 172 at 30 fps */
     .init = init_any,
-    .feed = feed_any,
-    .get_scan = scan_any,
-    .stats = stats_any,
     .enc_init = itof_enc_init,
     .encode = itof_encode,
 };

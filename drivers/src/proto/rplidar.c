@@ -382,28 +382,18 @@ static rs_status_t rplidar_encode(void *enc, const rs_scan_t *scan, rs_emit_fn e
 
 static void init_std(void *s) { rs_rplidar_init(s, RS_RPLIDAR_STANDARD); }
 static void init_exp(void *s) { rs_rplidar_init(s, RS_RPLIDAR_EXPRESS); }
-static rs_status_t feed_any(void *s, rs_unit_t unit, const uint8_t *d, size_t n, uint64_t t, size_t *c)
-{
-    RS_VERIFY(unit == RS_UNIT_STREAM, RS_ERR_UNSUPPORTED);
-    return rs_rplidar_feed(s, d, n, t, c);
-}
-static void scan_any(const void *s, rs_scan_t *scan) { rs_rplidar_get_scan(s, scan); }
-static const rs_parser_stats_t *stats_any(const void *s) { return &((const rs_rplidar_t *)s)->stats; }
+RS_SENSOR_STREAM_GLUE(rplidar, rs_rplidar_t, RS_UNIT_STREAM, rs_rplidar_feed, rs_rplidar_get_scan)
 
 const rs_sensor_desc_t rs_sensor_rplidar = {
     .name = "rplidar",
     .summary = "Slamtec RPLIDAR standard scan (A5 20; 5-byte nodes, 115200 baud for A1/A2M8)",
     .unit = RS_UNIT_STREAM,
+    RS_SENSOR_STREAM_FIELDS(rplidar, cmd_scan),
     .default_baud = 115200,
-    .start_cmd = cmd_scan,
-    .start_cmd_len = sizeof cmd_scan,
     .state_bytes = sizeof(rs_rplidar_t),
     .enc_state_bytes = sizeof(rplidar_enc_t),
     .line_bytes_per_s = 115200.0 / 10.0,
     .init = init_std,
-    .feed = feed_any,
-    .get_scan = scan_any,
-    .stats = stats_any,
     .enc_init = enc_init_std,
     .encode = rplidar_encode,
 };
@@ -412,16 +402,12 @@ const rs_sensor_desc_t rs_sensor_rplidar_express = {
     .name = "rplidar_express",
     .summary = "Slamtec RPLIDAR express scan (A5 82; 84-byte capsules, 256000 baud for A2M7/A3)",
     .unit = RS_UNIT_STREAM,
+    RS_SENSOR_STREAM_FIELDS(rplidar, cmd_express),
     .default_baud = 256000,
-    .start_cmd = cmd_express,
-    .start_cmd_len = sizeof cmd_express,
     .state_bytes = sizeof(rs_rplidar_t),
     .enc_state_bytes = sizeof(rplidar_enc_t),
     .line_bytes_per_s = 256000.0 / 10.0,
     .init = init_exp,
-    .feed = feed_any,
-    .get_scan = scan_any,
-    .stats = stats_any,
     .enc_init = enc_init_exp,
     .encode = rplidar_encode,
 };

@@ -243,28 +243,18 @@ static rs_status_t yd_encode(void *enc, const rs_scan_t *scan, rs_emit_fn emit, 
 }
 
 static void init_any(void *s) { rs_ydlidar_init(s); }
-static rs_status_t feed_any(void *s, rs_unit_t unit, const uint8_t *d, size_t n, uint64_t t, size_t *c)
-{
-    RS_VERIFY(unit == RS_UNIT_STREAM, RS_ERR_UNSUPPORTED);
-    return rs_ydlidar_feed(s, d, n, t, c);
-}
-static void scan_any(const void *s, rs_scan_t *scan) { rs_ydlidar_get_scan(s, scan); }
-static const rs_parser_stats_t *stats_any(const void *s) { return &((const rs_ydlidar_t *)s)->stats; }
+RS_SENSOR_STREAM_GLUE(ydlidar, rs_ydlidar_t, RS_UNIT_STREAM, rs_ydlidar_feed, rs_ydlidar_get_scan)
 
 const rs_sensor_desc_t rs_sensor_ydlidar_x4 = {
     .name = "ydlidar_x4",
     .summary = "YDLIDAR X4 (A5 60; AA 55 packets, 128000 baud via termios2)",
     .unit = RS_UNIT_STREAM,
+    RS_SENSOR_STREAM_FIELDS(ydlidar, cmd_scan),
     .default_baud = 128000,
-    .start_cmd = cmd_scan,
-    .start_cmd_len = sizeof cmd_scan,
     .state_bytes = sizeof(rs_ydlidar_t),
     .enc_state_bytes = sizeof(yd_enc_t),
     .line_bytes_per_s = 128000.0 / 10.0,
     .init = init_any,
-    .feed = feed_any,
-    .get_scan = scan_any,
-    .stats = stats_any,
     .enc_init = yd_enc_init,
     .encode = yd_encode,
 };
