@@ -41,4 +41,4 @@ test-pgsolve-ceres: $(CERES_PG_BIN) $(PGSOLVE_BIN) .venv/.stamp ## core vs Ceres
 	@$(PGSOLVE_ENV) $(PY) -m pytest -q -rs tests/python/test_solver_crosscheck.py $(PYTEST_ARGS)
 
 bench-solver: $(CERES_PG_BIN) $(PGSOLVE_BIN) .venv/.stamp ## per graph: Ceres and core time (median of 3), ratio, costs, arena bytes
-	@$(PGSOLVE_ENV) $(PY) -m rangeslam.solver_bench bench --repeat 3 --work-dir $(BUILD)/solver_bench
+	@$(PGSOLVE_ENV) $(PY) -m rangeslam.benchmarks.solver bench --repeat 3 --work-dir $(BUILD)/solver_bench

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rangeslam.bench_algorithms import Row, table, wall_thickness_m
+from rangeslam.benchmarks.algorithms import Row, table, wall_thickness_m
 from rangeslam.errors import InputError
 from rangeslam.mapserver import read_pgm
 from rangeslam.tuning.space import load_space
@@ -66,7 +66,7 @@ def test_front_end_spaces_load_with_their_algorithm(name: str, algorithm: int, d
 
 
 def test_growth_capacities_cover_the_tour_and_the_world() -> None:
-    from rangeslam.bench_algorithms import growth_params
+    from rangeslam.benchmarks.algorithms import growth_params
 
     g = growth_params("graph", 13314, 65.3)
     assert g["capacity.max_nodes"] >= 13314 and g["capacity.max_stored_points"] >= 13314 * 360

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from rangeslam.bench_foreign import find_cases, score
+from rangeslam.benchmarks.foreign import find_cases, score
 from rangeslam.cli import main
 from rangeslam.native import shared_data
 from rangeslam.slam_runner import run_slam

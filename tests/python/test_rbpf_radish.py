@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from rangeslam.bench_algorithms import run_one
+from rangeslam.benchmarks.algorithms import run_one
 from rangeslam.native import shared_data
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from rangeslam import solver_bench
+from rangeslam.benchmarks import solver as solver_bench
 from rangeslam.errors import InputError, NativeError
 from rangeslam.native import binary, run_native
 

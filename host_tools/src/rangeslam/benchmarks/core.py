@@ -16,21 +16,21 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .native import shared_data
-from .profiles.text import load_parameters
-from .slam_runner import run_slam
-from .trajectory import Trajectory, evaluate, load_trajectory, match
+from ..native import shared_data
+from ..profiles.text import load_parameters
+from ..slam_runner import run_slam
+from ..trajectory import Trajectory, evaluate, load_trajectory, match
 
 LOGS = ["intel", "aces", "csail", "freiburg-079", "seattle"]
 # The profile of these logs' sensor and odometry (one profile for all five, not tuned per log).
-PROFILE = Path(__file__).parent / "data" / "profiles" / "radish-sick-lms.yaml"
+PROFILE = Path(__file__).parents[1] / "data" / "profiles" / "radish-sick-lms.yaml"
 # Capacities sized to Intel (910 scans): what a robot computer would reserve for this building.
 INTEL_SIZED = {"capacity.max_nodes": 1024, "capacity.max_constraints": 4096, "capacity.max_stored_points": 200000}
 
 
 def ate(traj: Path, log: Path) -> tuple[float, float]:
     """(SLAM ATE rmse, odometry ATE rmse) in metres against the log's reference poses."""
-    from .carmen import read_carmen
+    from ..carmen import read_carmen
 
     est = load_trajectory(traj)
     carmen = read_carmen(log)
@@ -43,7 +43,7 @@ def ate(traj: Path, log: Path) -> tuple[float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rangeslam.bench_core", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m rangeslam.benchmarks.core", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", help="write the table as JSON")

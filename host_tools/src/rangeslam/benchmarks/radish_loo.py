@@ -22,10 +22,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from .commands.eval_traj import evaluate_files
-from .native import shared_data
-from .profiles.text import load_parameters
-from .slam_runner import run_slam
+from ..commands.eval_traj import evaluate_files
+from ..native import shared_data
+from ..profiles.text import load_parameters
+from ..slam_runner import run_slam
 
 LOGS = ["intel", "aces", "csail", "freiburg-079", "seattle"]
 
@@ -66,7 +66,7 @@ def choose(table: dict[str, dict[str, float]], train: list[str]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rangeslam.bench_radish_loo", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m rangeslam.benchmarks.radish_loo", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cache", type=Path, default=Path("build/bench/radish-loo.json"),
                         help="JSON cache of ATE per candidate and log")

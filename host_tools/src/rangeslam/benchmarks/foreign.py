@@ -22,11 +22,11 @@ from typing import Any
 
 from tqdm import tqdm
 
-from .commands.eval_traj import evaluate_files
-from .evaluation import EvalOptions, evaluate_maps
-from .evaluation.transform import Transform2D
-from .native import shared_data
-from .slam_runner import run_slam
+from ..commands.eval_traj import evaluate_files
+from ..evaluation import EvalOptions, evaluate_maps
+from ..evaluation.transform import Transform2D
+from ..native import shared_data
+from ..slam_runner import run_slam
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ def score(case: Case, out: Path) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rangeslam.bench_foreign", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m rangeslam.benchmarks.foreign", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--logs", type=Path, help="folder of NAME.log.gz + NAME_gt.yaml (default: shared sim-other)")
     parser.add_argument("--json", help="write the table as JSON")

@@ -14,17 +14,17 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .errors import InputError, RangeslamError
-from .native import run_native, shared_data
+from ..errors import InputError, RangeslamError
+from ..native import run_native, shared_data
 
 GRAPHS: tuple[str, ...] = ("intel.g2o", "intel.toro.graph", "csail.toro.graph", "w100.graph")
 REL_TOL = 1e-4
 CORE, CERES = "rs_pgo", "ceres_pgsolve"
 
 EPILOG = """examples:
-  python -m rangeslam.solver_bench check                 core vs Ceres final costs, exit 1 on mismatch
-  python -m rangeslam.solver_bench bench --repeat 3      times, ratio core/Ceres, costs, arena bytes
-  python -m rangeslam.solver_bench bench --huber 1 --plot /tmp/solver.png
+  python -m rangeslam.benchmarks.solver check                 core vs Ceres final costs, exit 1 on mismatch
+  python -m rangeslam.benchmarks.solver bench --repeat 3      times, ratio core/Ceres, costs, arena bytes
+  python -m rangeslam.benchmarks.solver bench --huber 1 --plot /tmp/solver.png
 The graphs are read from $RANGESLAM_SHARED_DATA/posegraphs (default ../shared/data/posegraphs);
 the programs from $RANGESLAM_BIN_DIR (default build/bin).
 """
@@ -232,7 +232,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m rangeslam.solver_bench",
+        prog="python -m rangeslam.benchmarks.solver",
         description="Cross-check and benchmark the core's pose-graph solver against Ceres.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="mode", required=True)

@@ -17,17 +17,17 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .commands.eval_traj import evaluate_files
-from .evaluation import evaluate_maps
-from .native import shared_data
-from .slam_runner import run_slam
+from ..commands.eval_traj import evaluate_files
+from ..evaluation import evaluate_maps
+from ..native import shared_data
+from ..slam_runner import run_slam
 
 WORLDS = ["small_house", "simple_rooms", "hospital_section", "cave"]
 SENSORS = {"lidar": [], "itof": ["--itof-fov", "80"]}
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rangeslam.bench_baselines", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m rangeslam.benchmarks.baselines", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=180.0, help="simulated seconds per log")
     parser.add_argument("--seed", type=int, default=1)

@@ -20,14 +20,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import mapserver
-from .errors import InputError, RangeslamError
-from .native import shared_data
-from .profiles.keys import ALGORITHMS
-from .profiles.text import load_parameters
-from .slam_runner import run_slam
+from .. import mapserver
+from ..errors import InputError, RangeslamError
+from ..native import shared_data
+from ..profiles.keys import ALGORITHMS
+from ..profiles.text import load_parameters
+from ..slam_runner import run_slam
 
-RADISH_PROFILE = Path(__file__).parent / "data" / "profiles" / "radish-sick-lms.yaml"
+RADISH_PROFILE = Path(__file__).parents[1] / "data" / "profiles" / "radish-sick-lms.yaml"
 
 RADISH = ("intel", "aces", "csail", "freiburg-079", "seattle")
 SIM = (("sim-lidar", "lidar"), ("sim-itof", "itof"))
@@ -68,9 +68,9 @@ THRESHOLD_SWEEP: dict[str, tuple[str, tuple[float, ...]]] = {
 }
 
 EPILOG = """examples:
-  python -m rangeslam.bench_algorithms --out build/bench/algorithms
-  python -m rangeslam.bench_algorithms --out /tmp/b --quick            intel + the simulated LiDAR only
-  python -m rangeslam.bench_algorithms --out /tmp/b --algorithms hector,rbpf --no-sweeps
+  python -m rangeslam.benchmarks.algorithms --out build/bench/algorithms
+  python -m rangeslam.benchmarks.algorithms --out /tmp/b --quick            intel + the simulated LiDAR only
+  python -m rangeslam.benchmarks.algorithms --out /tmp/b --algorithms hector,rbpf --no-sweeps
 Radish logs come from $RANGESLAM_SHARED_DATA/radish (skipped with a note when absent); simulated
 logs are made by `rangeslam sim` in OUT/sim. Writes OUT/results.json, OUT/table.txt and the plots
 OUT/size_growth.png, OUT/threshold_sweep.png and OUT/floor_growth.png (time, memory and map error
@@ -280,7 +280,7 @@ def plot_sweeps(rows: list[Row], sweeps: dict[str, tuple[str, tuple[float, ...]]
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m rangeslam.bench_algorithms", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m rangeslam.benchmarks.algorithms", description=__doc__,
                                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument("--algorithms", default="graph,hector,rbpf", help="comma-separated subset")
