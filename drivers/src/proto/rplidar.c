@@ -251,17 +251,24 @@ static int process(rs_rplidar_t *p, uint64_t stamp_us)
     }
 }
 
+/* After a delivered scan, the units held back come first: 1 when they close another scan. */
+static int resume(rs_rplidar_t *p, uint64_t stamp_us)
+{
+    if (!p->ready) {
+        return 0;
+    }
+    p->ready = 0;
+    carry_take(p);
+    return process(p, stamp_us);
+}
+
 rs_status_t rs_rplidar_feed(rs_rplidar_t *p, const uint8_t *data, size_t len, uint64_t stamp_us,
                             size_t *consumed)
 {
     RS_VERIFY(p && consumed && (data || len == 0), RS_ERR_INVALID_ARG);
     *consumed = 0;
-    if (p->ready) {
-        p->ready = 0;
-        carry_take(p);
-        if (process(p, stamp_us)) {
-            return 1; /* the window still held whole units */
-        }
+    if (resume(p, stamp_us)) {
+        return 1;
     }
     size_t i = 0;
     while (i < len) {
