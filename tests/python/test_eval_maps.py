@@ -154,7 +154,7 @@ def test_simulator_grid_maps_are_accepted(plan_points):
     m = syn.render(plan_points, 0.05)
     grid = np.flipud(np.where(m.occupied(), 100, 0)).astype(np.int8)
 
-    class GridMap:  # the shape of rangeslam.sim.worlds.OccupancyMap
+    class GridMap:  # the shape of rangeslam.sim.worlds.OccupancyGrid
         def __init__(self):
             self.grid, self.resolution, self.origin = grid, 0.05, m.origin
 

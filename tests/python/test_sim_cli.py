@@ -78,9 +78,9 @@ def test_map_server_world(tmp_path: Path) -> None:
     g = np.zeros((80, 120), dtype=np.int8)
     g[:2, :] = g[-2:, :] = g[:, :2] = g[:, -2:] = 100
     g[30:50, 50:60] = 100
-    from rangeslam.sim.worlds import OccupancyMap, save_map
+    from rangeslam.sim.worlds import OccupancyGrid, save_map
 
-    save_map(OccupancyMap(g, 0.05, (0.0, 0.0, 0.0)), tmp_path / "w" / "room.pgm")
+    save_map(OccupancyGrid(g, 0.05, (0.0, 0.0, 0.0)), tmp_path / "w" / "room.pgm")
     assert main(["sim", "--world", str(tmp_path / "w" / "room.yaml"), "--sensor", "lidar", "--out",
                  str(tmp_path / "o"), "--duration", "5", "--quiet"]) == 0
     np.testing.assert_array_equal(load_map(tmp_path / "o" / "gt_walls.yaml").grid, g)

@@ -8,19 +8,19 @@ import numpy as np
 import pytest
 from rangeslam.sim.raycast import RayCaster, march_reference
 from rangeslam.sim.sensors import Itof, ItofParams, Lidar, LidarParams, multipath_map
-from rangeslam.sim.worlds import OccupancyMap
+from rangeslam.sim.worlds import OccupancyGrid
 
 RES = 0.05
 
 
-def box_world(width_m: float, height_m: float, boxes: list[tuple[float, float, float, float]] = ()) -> OccupancyMap:
+def box_world(width_m: float, height_m: float, boxes: list[tuple[float, float, float, float]] = ()) -> OccupancyGrid:
     """Free interior [0, w] x [0, h] (world metres), 0.1 m walls outside it; extra solid boxes."""
     wc, hc = round(width_m / RES) + 4, round(height_m / RES) + 4
     g = np.full((hc, wc), 100, dtype=np.int8)
     g[2:-2, 2:-2] = 0
     for x0, y0, x1, y1 in boxes:
         g[2 + round(y0 / RES):2 + round(y1 / RES), 2 + round(x0 / RES):2 + round(x1 / RES)] = 100
-    return OccupancyMap(g, RES, (-2 * RES, -2 * RES, 0.0))
+    return OccupancyGrid(g, RES, (-2 * RES, -2 * RES, 0.0))
 
 
 def exact_box_range(x: float, y: float, a: float, w: float, h: float) -> float:
@@ -90,7 +90,7 @@ def test_lidar_drops_grazing_returns() -> None:
     assert (scans.range_m[:, steep] > 0).mean() > 0.99
 
 
-def _itof_frame(world: OccupancyMap, pose: tuple[float, float, float], **kw: float) -> tuple[Itof, np.ndarray, np.ndarray]:
+def _itof_frame(world: OccupancyGrid, pose: tuple[float, float, float], **kw: float) -> tuple[Itof, np.ndarray, np.ndarray]:
     p = ItofParams(invalid_prob=0.0, **kw)
     cam = Itof(p, RayCaster(world), np.random.default_rng(2))
     poses = np.array([pose, pose])

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 from rangeslam.errors import InputError
 from rangeslam.native import shared_data
-from rangeslam.sim.worlds import OccupancyMap, load_map, save_map
+from rangeslam.sim.worlds import OccupancyGrid, load_map, save_map
 
 
-def _sample_map() -> OccupancyMap:
+def _sample_map() -> OccupancyGrid:
     g = np.zeros((7, 11), dtype=np.int8)
     g[0, :] = 100          # bottom row (lowest y) occupied
     g[:, 10] = -1          # right column unknown
     g[3, 4] = 100
-    return OccupancyMap(g, 0.05, (-1.25, 2.5, 0.0))
+    return OccupancyGrid(g, 0.05, (-1.25, 2.5, 0.0))
 
 
 def test_round_trip_keeps_grid_resolution_origin(tmp_path: Path) -> None:

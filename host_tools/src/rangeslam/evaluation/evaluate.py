@@ -252,7 +252,7 @@ def evaluate_maps(map_yaml: str | Path | OccupancyMap | object,
     """Aligns a SLAM map to its ground truth and returns the symmetric Chamfer figures.
 
     Either argument may be a map_server YAML path, a loaded OccupancyMap, or a grid-style map such as
-    rangeslam.sim.worlds.OccupancyMap; the ground truth may also be a GroundTruth prepared once for
+    rangeslam.sim.worlds.OccupancyGrid; the ground truth may also be a GroundTruth prepared once for
     many evaluations. Raises InputError on bad input and
     NativeError when ceres_align is missing or fails."""
     t0 = time.perf_counter()

@@ -88,7 +88,7 @@ def save_map(occ_map: OccupancyMap, pgm_path: str | Path) -> Path:
 
 def from_grid(grid: np.ndarray, resolution_m: float, origin: tuple[float, float, float]) -> OccupancyMap:
     """An OccupancyMap from a nav_msgs/OccupancyGrid-style int8 grid (row 0 = lowest y; 100 occupied,
-    0 free, -1 unknown, 1..99 probabilities in percent), e.g. rangeslam.sim.worlds.OccupancyMap."""
+    0 free, -1 unknown, 1..99 probabilities in percent), e.g. rangeslam.sim.worlds.OccupancyGrid."""
     g = np.flipud(np.asarray(grid)).astype(np.int16)
     img = np.where(g < 0, 205, np.rint(255.0 * (1.0 - np.clip(g, 0, 100) / 100.0))).astype(np.uint8)
     return OccupancyMap(image=img, resolution_m=float(resolution_m),

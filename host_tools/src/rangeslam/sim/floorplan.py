@@ -15,7 +15,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..errors import InputError
-from .worlds import FREE, OCCUPIED, UNKNOWN, OccupancyMap
+from .worlds import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 RESOLUTION_M = 0.05
 MARGIN_M = 1.0
@@ -58,8 +58,8 @@ class FloorPlan:
 
     kind: str
     seed: int
-    walls: OccupancyMap
-    full: OccupancyMap
+    walls: OccupancyGrid
+    full: OccupancyGrid
     rooms: list[Room]
     doors: list[Door]
     waypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
@@ -286,12 +286,12 @@ def _build(kind: str, seed: int, rooms: list[Room], rng: np.random.Generator, fu
     walls_grid = np.full(label.shape, UNKNOWN, dtype=np.int8)
     walls_grid[inside] = FREE
     walls_grid[wall] = OCCUPIED
-    walls = OccupancyMap(walls_grid, res, (ox, oy, 0.0))
+    walls = OccupancyGrid(walls_grid, res, (ox, oy, 0.0))
     full_grid = walls_grid.copy()
     count = 0
     if furniture:
         count = _furnish(full_grid, label, rooms, doors, kind, rng, m)
-    full = OccupancyMap(full_grid, res, (ox, oy, 0.0))
+    full = OccupancyGrid(full_grid, res, (ox, oy, 0.0))
     plan = FloorPlan(kind, seed, walls, full, rooms, doors, furniture_count=count)
     plan.waypoints = _room_waypoints(full, label, rooms)
     return plan
@@ -303,7 +303,7 @@ def _traversable(grid: np.ndarray) -> np.ndarray:
     return free & (clear >= ROBOT_CLEARANCE_M)
 
 
-def _room_waypoints(full: OccupancyMap, label: np.ndarray, rooms: list[Room]) -> np.ndarray:
+def _room_waypoints(full: OccupancyGrid, label: np.ndarray, rooms: list[Room]) -> np.ndarray:
     """Per room, the traversable cell of the most clearance near its centre (corridors: several)."""
     free = full.grid == FREE
     clear = ndimage.distance_transform_edt(free) * RESOLUTION_M - RESOLUTION_M / 2
@@ -435,7 +435,7 @@ def _routes_kept(grid: np.ndarray, keys: list[tuple[float, float]],
     return len(ids) == 1
 
 
-def scatter_furniture(world: OccupancyMap, seed: int, *, per_m2: float = 0.04) -> tuple[OccupancyMap, int]:
+def scatter_furniture(world: OccupancyGrid, seed: int, *, per_m2: float = 0.04) -> tuple[OccupancyGrid, int]:
     """Furniture for a loaded map: boxes, table legs and pillars in open free space only (at least
     1.2 m from anything), so the routes of the map stay open. Returns (new map, number of items)."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 99, 7]))
@@ -471,4 +471,4 @@ def scatter_furniture(world: OccupancyMap, seed: int, *, per_m2: float = 0.04) -
         win = (slice(max(r - 40, 0), r + 41), slice(max(c - 40, 0), c + 41))
         clear[win] = np.minimum(clear[win], ndimage.distance_transform_edt(free_now[win]) * res)
         count += 1
-    return OccupancyMap(grid, res, world.origin), count
+    return OccupancyGrid(grid, res, world.origin), count

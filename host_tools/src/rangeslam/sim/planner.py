@@ -23,7 +23,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from ..errors import InputError
-from .worlds import OccupancyMap
+from .worlds import OccupancyGrid
 
 
 @dataclass
@@ -57,7 +57,7 @@ class Trajectory:
         return float(np.sum(np.hypot(np.diff(self.pose[:, 0]), np.diff(self.pose[:, 1]))))
 
 
-def traversable(world: OccupancyMap, clearance_m: float) -> tuple[np.ndarray, np.ndarray]:
+def traversable(world: OccupancyGrid, clearance_m: float) -> tuple[np.ndarray, np.ndarray]:
     """(mask, clearance in metres): free cells whose distance to any non-free cell is >= clearance_m."""
     free = world.free_mask()
     # The map border is an obstacle too (the distance transform would treat beyond it as free).
@@ -66,7 +66,7 @@ def traversable(world: OccupancyMap, clearance_m: float) -> tuple[np.ndarray, np
     return free & (clear >= clearance_m), clear
 
 
-def coverage_waypoints(world: OccupancyMap, trav: np.ndarray, clear: np.ndarray, spacing_m: float,
+def coverage_waypoints(world: OccupancyGrid, trav: np.ndarray, clear: np.ndarray, spacing_m: float,
                        max_count: int, start: np.ndarray | None = None) -> np.ndarray:
     """Farthest-point sampling of the largest traversable region, starting at its most open cell."""
     lab, n = ndimage.label(trav)
@@ -94,7 +94,7 @@ def coverage_waypoints(world: OccupancyMap, trav: np.ndarray, clear: np.ndarray,
 class _CoarseGraph:
     """Coarse nodes on the traversable fine grid, with line-of-sight edges."""
 
-    def __init__(self, world: OccupancyMap, trav: np.ndarray, clear: np.ndarray) -> None:
+    def __init__(self, world: OccupancyGrid, trav: np.ndarray, clear: np.ndarray) -> None:
         self.world, self.trav = world, trav
         f = max(1, round(0.1 / world.resolution))
         h, w = trav.shape
@@ -172,7 +172,7 @@ def _tour(dist: np.ndarray) -> list[int]:
     return order
 
 
-def plan_tour(world: OccupancyMap, params: PlannerParams, waypoints: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def plan_tour(world: OccupancyGrid, params: PlannerParams, waypoints: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(path polyline (M, 2), waypoints in tour order). Unreachable waypoints are skipped."""
     trav, clear = traversable(world, params.robot_radius_m + params.margin_m)
     if waypoints is None or len(waypoints) == 0:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from .worlds import OccupancyMap
+from .worlds import OccupancyGrid
 
 _JUMP_MIN_CELLS = 3.0     # below this clearance, step cell by cell
 _JUMP_SAFETY = 1.4143     # sqrt(2) rounded up: point-in-cell and square-extent slack
@@ -37,7 +37,7 @@ class RayHits:
 class RayCaster:
     """Casts rays in one world. Construction precomputes the distance field and surface normals."""
 
-    def __init__(self, world: OccupancyMap, *, occupied: np.ndarray | None = None,
+    def __init__(self, world: OccupancyGrid, *, occupied: np.ndarray | None = None,
                  normal_sigma_cells: float = 1.5) -> None:
         self.world = world
         self.res = float(world.resolution)
@@ -178,7 +178,7 @@ class RayCaster:
         return np.stack([nx, ny], axis=1)
 
 
-def march_reference(world: OccupancyMap, x_m: float, y_m: float, angle_rad: float, max_range_m: float,
+def march_reference(world: OccupancyGrid, x_m: float, y_m: float, angle_rad: float, max_range_m: float,
                     step_m: float | None = None) -> float:
     """Slow fixed-step ray marching (a baseline for the benchmark and a cross-check in tests)."""
     occ = world.occupied_mask()

@@ -21,7 +21,7 @@ from ..errors import InputError
 from . import carmen, floorplan, odometry, planner
 from .raycast import RayCaster
 from .sensors import Itof, ItofParams, Lidar, LidarParams
-from .worlds import OccupancyMap, load_map, save_map
+from .worlds import OccupancyGrid, load_map, save_map
 
 SENSORS = ("lidar", "itof")
 START_STAMP_S = 1000.0
@@ -50,8 +50,8 @@ NO_RETURN_CODES = ("zero", "max", "max+1")
 
 @dataclass
 class World:
-    walls: OccupancyMap
-    full: OccupancyMap
+    walls: OccupancyGrid
+    full: OccupancyGrid
     waypoints: np.ndarray | None
     info: dict[str, Any]
 

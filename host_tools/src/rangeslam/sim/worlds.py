@@ -1,9 +1,15 @@
-"""Occupancy maps in the ROS map_server format (an image plus a YAML description).
+"""The simulator's world: an occupancy grid with nav_msgs/OccupancyGrid semantics, read and written
+as ROS map_server files through rangeslam.mapserver (the one reader and writer of that format).
+
+Two in-memory forms serve two jobs: this int8 grid (row 0 at the lowest y, 100 / 0 / -1) is what
+the ray caster, the planner and the floor-plan generator index; rangeslam.evaluation.OccupancyMap
+keeps a map's raw image and its thresholds, as evaluation must score exactly what a SLAM map file
+says. Both come from and go to the same files.
 
 Conventions (map_server): image pixel 0 = occupied, 254 = free, 205 = unknown when saved;
 `origin` = (x, y, yaw) of the lower-left pixel; image row 0 is the top (largest y).
 
-In memory, `OccupancyMap.grid` follows nav_msgs/OccupancyGrid instead: int8, row 0 = the lowest y,
+In memory, `OccupancyGrid.grid` follows nav_msgs/OccupancyGrid instead: int8, row 0 = the lowest y,
 values 100 = occupied, 0 = free, -1 = unknown (0..100 in between only for `mode: scale` maps).
 Cell (row i, col j) covers x in origin_x + [j, j+1) * resolution and y in origin_y + [i, i+1) * resolution
 (before the origin yaw, which is almost always 0).
@@ -30,7 +36,7 @@ PGM_UNKNOWN = 205
 
 
 @dataclass
-class OccupancyMap:
+class OccupancyGrid:
     """A 2D occupancy grid: `grid` int8 (H, W), row 0 = lowest y; `origin` = (x, y, yaw) of cell (0, 0)."""
 
     grid: np.ndarray
@@ -94,18 +100,18 @@ class OccupancyMap:
         rows, cols = np.nonzero(self.occupied_mask(thresh))
         return self.cell_to_world(np.stack([cols + 0.5, rows + 0.5], axis=1))
 
-    def copy(self) -> OccupancyMap:
-        return OccupancyMap(self.grid.copy(), self.resolution, self.origin)
+    def copy(self) -> OccupancyGrid:
+        return OccupancyGrid(self.grid.copy(), self.resolution, self.origin)
 
 
 # --- reading and writing (the files are rangeslam.mapserver's) -----------------------------------
 
-def load_map(yaml_path: str | Path) -> OccupancyMap:
+def load_map(yaml_path: str | Path) -> OccupancyGrid:
     """Reads a map_server YAML and its image (PGM P2/P5, or PNG); raises InputError with the reason."""
     meta = mapserver.read_yaml(yaml_path)
     pixels = read_image(meta.image)
     grid = _pixels_to_grid(pixels, int(meta.negate), meta.occupied_thresh, meta.free_thresh, meta.mode)
-    return OccupancyMap(np.flipud(grid).copy(), meta.resolution, meta.origin)
+    return OccupancyGrid(np.flipud(grid).copy(), meta.resolution, meta.origin)
 
 
 def _pixels_to_grid(pixels: np.ndarray, negate: int, occ_th: float, free_th: float, mode: str) -> np.ndarray:
@@ -133,7 +139,7 @@ def read_image(path: Path) -> np.ndarray:
 
 # --- writing ---------------------------------------------------------------------------------------
 
-def map_to_pixels(m: OccupancyMap, occupied_thresh: float = 0.65, free_thresh: float = 0.196) -> np.ndarray:
+def map_to_pixels(m: OccupancyGrid, occupied_thresh: float = 0.65, free_thresh: float = 0.196) -> np.ndarray:
     """map_saver's trinary pixels (0 / 254 / 205), image row order (row 0 = top)."""
     g = m.grid
     pixels = np.full(g.shape, PGM_UNKNOWN, dtype=np.uint8)
@@ -143,7 +149,7 @@ def map_to_pixels(m: OccupancyMap, occupied_thresh: float = 0.65, free_thresh: f
     return np.flipud(pixels)
 
 
-def save_map(m: OccupancyMap, path: str | Path, *, comment: str = "rangeslam") -> Path:
+def save_map(m: OccupancyGrid, path: str | Path, *, comment: str = "rangeslam") -> Path:
     """Writes `<stem>.pgm` (P5) and `<stem>.yaml` for a path ending in .pgm, .yaml or nothing.
 
     The output is byte-for-byte deterministic. Returns the YAML path."""
