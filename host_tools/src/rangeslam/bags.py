@@ -26,7 +26,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .carmen import Pose, format_odom, wrap_angle
+from .carmen import Pose, format_odom
+from .evaluation.transform import wrap_angle
 from .errors import InputError
 
 LASERSCAN = "sensor_msgs/msg/LaserScan"

@@ -46,6 +46,7 @@ from typing import IO
 import numpy as np
 
 from .errors import InputError
+from .evaluation.transform import wrap_angle
 
 _IGNORED = {"PARAM", "SYNC", "NEFF", "TRUEPOS", "RLASER", "ROBOTLASER2", "LASER1", "LASER2", "LASER3",
             "LASER4"}
@@ -159,15 +160,6 @@ class CarmenLog:
                 return False
         lo, hi = ot[0], ot[-1]
         return all(lo - hold_max_s <= v <= hi + hold_max_s for v in st)  # type: ignore[operator]
-
-
-def wrap_angle(a: float) -> float:
-    """a wrapped to [-pi, pi]."""
-    while a > math.pi:
-        a -= 2.0 * math.pi
-    while a < -math.pi:
-        a += 2.0 * math.pi
-    return a
 
 
 def open_text(path: str | Path) -> IO[str]:
