@@ -36,15 +36,6 @@ static int teardown(void **state)
     return 0;
 }
 
-static void small_config(rs_config_t *cfg)
-{
-    rs_config_default(cfg);
-    cfg->max_nodes = 512;
-    cfg->max_constraints = 8192;
-    cfg->max_stored_points = 200000;
-    cfg->submaps.max_cells_side = 512;
-    cfg->filter.max_range_m = 11.9f;
-}
 
 typedef struct run {
     void *arena;
@@ -116,7 +107,7 @@ static void test_gate_refuses_aliased_closure_and_accepts_true_one(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     run_t r;
     feed(&r, &cfg);
     rs_graph_t *g = rs_slam_graph(r.slam);
@@ -149,7 +140,7 @@ static void test_false_closure_past_the_gate_is_switched_off(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     cfg.constraint_builder.gate_chi2 = 0.0f; /* let it through the front end */
     run_t clean;
     feed(&clean, &cfg);
@@ -190,7 +181,7 @@ static void test_health_is_ok_on_a_clean_run_and_broken_on_a_corrupted_one(void 
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     run_t clean;
     feed(&clean, &cfg);
     assert_int_equal(rs_slam_finish(clean.slam), RS_OK);
@@ -221,7 +212,7 @@ static void test_health_flags_odometry_that_disagrees_with_matching(void **state
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     synth_scan_t *saved = malloc(RUN_SCANS * sizeof *saved);
     memcpy(saved, g_scans, RUN_SCANS * sizeof *saved);
     for (uint32_t i = 0; i < RUN_SCANS; ++i) {

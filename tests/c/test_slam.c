@@ -44,15 +44,6 @@ static int teardown(void **state)
     return 0;
 }
 
-static void small_config(rs_config_t *cfg)
-{
-    rs_config_default(cfg);
-    cfg->max_nodes = 512;
-    cfg->max_constraints = 8192;
-    cfg->max_stored_points = 200000;
-    cfg->submaps.max_cells_side = 512;
-    cfg->filter.max_range_m = 11.9f;
-}
 
 typedef struct run {
     void *arena;
@@ -147,7 +138,7 @@ static void test_maps_synthetic_loop_within_3cm_rmse(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     run_t r;
     run_all(&r, &cfg, g_scans, RUN_SCANS);
     rs_slam_stats_t st;
@@ -183,7 +174,7 @@ static void test_rerun_is_bit_identical_and_input_changes_output(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     run_t a, b, c;
     run_all(&a, &cfg, g_scans, RUN_SCANS);
     run_all(&b, &cfg, g_scans, RUN_SCANS);
@@ -233,7 +224,7 @@ static void test_no_heap_calls_after_init(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     assert_heap_free_run(&cfg);
 }
 
@@ -241,7 +232,7 @@ static void test_no_heap_calls_after_init(void **state)
  * profile runs it. */
 static void field_config(rs_config_t *cfg)
 {
-    small_config(cfg);
+    synth_small_config(cfg);
     cfg->local.recent_scans = 10;
     cfg->local.linear_search_window_m = 0.6f;
     cfg->local.angular_search_window_rad = 0.7f;
@@ -282,7 +273,7 @@ static void test_public_log_settings_survive_odometry_heading_jumps(void **state
     run_all(&r, &cfg, bad, RUN_SCANS);
     double rmse, worst;
     node_ate(r.slam, bad, &rmse, &worst);
-    small_config(&cfg); /* the defaults: narrow windows, odometry edges trusted */
+    synth_small_config(&cfg); /* the defaults: narrow windows, odometry edges trusted */
     run_all(&plain, &cfg, bad, RUN_SCANS);
     double rmse_plain, worst_plain;
     node_ate(plain.slam, bad, &rmse_plain, &worst_plain);
@@ -314,7 +305,7 @@ static void test_arena_one_byte_short_is_refused(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     size_t need = rs_slam_mem_required(&cfg);
     void *arena = __real_malloc(need);
     rs_slam_t *slam = (rs_slam_t *)0x1;
@@ -330,7 +321,7 @@ static void test_bad_scans_are_refused_or_counted_without_changing_state(void **
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     run_t clean, dirty;
     const uint32_t n = 80;
     run_all(&clean, &cfg, g_scans, n);
@@ -374,7 +365,7 @@ static void test_invalid_beams_inside_a_scan_are_dropped_and_counted(void **stat
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     size_t need = rs_slam_mem_required(&cfg);
     void *arena = __real_malloc(need);
     rs_slam_t *slam;
@@ -398,7 +389,7 @@ static void test_full_node_pool_refuses_scans_and_keeps_map(void **state)
 {
     (void)state;
     rs_config_t cfg;
-    small_config(&cfg);
+    synth_small_config(&cfg);
     cfg.max_nodes = 30;
     size_t need = rs_slam_mem_required(&cfg);
     void *arena = __real_malloc(need);

@@ -105,3 +105,13 @@ uint32_t synth_make_run(synth_scan_t *scans, uint32_t n, uint32_t seed, double o
     }
     return n;
 }
+
+void synth_small_config(rs_config_t *cfg)
+{
+    rs_config_default(cfg);
+    cfg->max_nodes = 512;
+    cfg->max_constraints = 8192;
+    cfg->max_stored_points = 200000;
+    cfg->submaps.max_cells_side = 512;
+    cfg->filter.max_range_m = 11.9f;
+}
