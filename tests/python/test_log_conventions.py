@@ -87,3 +87,16 @@ def test_sim_other_lidar_maps_reach_their_floor():
         r = score(case, Path(f"/tmp/rangeslam-sim-other-{case.name}"))
         assert r["refused"] == 0
         assert r["chamfer_mean_m"] <= floors.get(case.name, 0.03) + 0.02, r
+
+
+def test_the_shipped_itof_profile_maps_either_unit(logs, tmp_path):
+    """The shipped iToF profile holds no threshold in one camera's units: it maps a log in raw
+    counts and the same log in real-valued remissions alike."""
+    from rangeslam.profiles.text import load_parameters
+
+    prof = load_parameters("itof-80deg")
+    a, fa = _map_bytes(logs["itof"], tmp_path / "counts.pgm", prof)
+    b, fb = _map_bytes(logs["itof-real"], tmp_path / "real.pgm", prof)
+    assert fa["refused"] == fb["refused"] == 0
+    assert fa["beams_low_amplitude"] == fb["beams_low_amplitude"] == 0
+    assert a == b

@@ -115,7 +115,9 @@ def test_shipped_profiles_by_name_and_nested_keys() -> None:
     itof = text.read_profile("itof-80deg")
     assert itof.sensor == "itof-80deg"
     assert itof.params["real_time_correlative_scan_matcher.linear_search_window"] == 0.1
-    assert itof.params["filter.min_amplitude"] == 20.0 and len(itof.params) == 9
+    # no amplitude threshold: amplitudes are in each camera's own units
+    assert "filter.min_amplitude" not in itof.params and len(itof.params) == 8
+    assert itof.params["filter.flying_pixel_max_jump"] == 0.15
     radish = text.load_parameters("radish-sick-lms")
     assert radish["rbpf.particles"] == 100 and type(radish["rbpf.particles"]) is int
     board = text.read_profile(ROOT / "boards/host_sim/board.toml")
@@ -145,7 +147,7 @@ def test_rangeslam_profiles_lists_profiles_and_spaces() -> None:
     proc = subprocess.run([sys.executable, "-m", "rangeslam.cli", "profiles"], capture_output=True, text=True,
                           check=True, timeout=60)
     out = proc.stdout
-    assert re.search(r"^  itof-80deg +sensor itof-80deg, 9 parameters: A hand-made starting profile", out, re.MULTILINE)
+    assert re.search(r"^  itof-80deg +sensor itof-80deg, 8 parameters: A hand-made starting profile", out, re.MULTILINE)
     assert re.search(r"^  radish-sick-lms +sensor sick-lms-radish, 13 parameters: ", out, re.MULTILINE)
     for space in ("paper5", "graph12", "hector", "rbpf"):
         assert re.search(rf"^  {space} +\S", out, re.MULTILINE), space

@@ -295,36 +295,45 @@ static int size_for_log(rs_config_t *cfg, const loaded_scan_t *scans, uint32_t n
 
 /* An amplitude threshold that drops most returns is almost always in another sensor's units (raw
  * counts against a logger's real-valued remissions): say so, with the units this log has. */
-static void check_amplitude_units(const rs_config_t *cfg, const rs_slam_stats_t *s, const loaded_scan_t *scans,
-                                  uint32_t n)
+static void check_amplitude_units(const rs_config_t *cfg, const loaded_scan_t *scans, uint32_t n)
 {
-    uint64_t returns = s->beams_in - s->beams_invalid - s->beams_no_return - s->beams_out_of_range;
-    if (cfg->filter.min_amplitude <= 0.0f || returns == 0 || 2u * s->beams_low_amplitude <= returns) return;
+    const rs_range_filter_config_t *f = &cfg->filter;
+    if (f->min_amplitude <= 0.0f) return;
+    /* counted over the log itself: when every scan is refused, the core's counters stay at zero */
+    uint64_t returns = 0, below = 0;
     float lo = INFINITY, hi = -INFINITY;
     for (uint32_t i = 0; i < n; ++i) {
         const rs_scan_t *sc = &scans[i].scan;
         for (uint32_t k = 0; sc->amplitude && k < sc->num_beams; ++k) {
-            float a = sc->amplitude[k];
+            float r = sc->range_m[k], a = sc->amplitude[k];
+            if (!(r >= f->min_range_m && r <= f->max_range_m) || (sc->max_range_m > 0.0f && r >= sc->max_range_m)) {
+                continue;
+            }
+            returns++;
+            below += !(a >= f->min_amplitude);
             if (a > 0.0f && a < lo) lo = a;
             if (a > hi) hi = a;
         }
     }
+    if (returns == 0 || 2u * below <= returns) return;
     fprintf(stderr,
-            "rs_run: warning: filter.min_amplitude = %g dropped %llu of %llu returns (%.0f %%); this log's "
+            "rs_run: warning: filter.min_amplitude = %g drops %llu of %llu returns (%.0f %%); this log's "
             "amplitudes span %g to %g in its own units: is the threshold in another sensor's units? "
             "(rangeslam log-info LOG shows their distribution)\n",
-            (double)cfg->filter.min_amplitude, (unsigned long long)s->beams_low_amplitude,
-            (unsigned long long)returns, 100.0 * (double)s->beams_low_amplitude / (double)returns,
-            isfinite(lo) ? (double)lo : 0.0, isfinite(hi) ? (double)hi : 0.0);
+            (double)f->min_amplitude, (unsigned long long)below, (unsigned long long)returns,
+            100.0 * (double)below / (double)returns, isfinite(lo) ? (double)lo : 0.0, isfinite(hi) ? (double)hi : 0.0);
 }
 
-static int write_map(const rs_slam_t *slam, const char *pgm_path, float res)
+static int write_map(const rs_slam_t *slam, const char *pgm_path, float res, const rs_slam_stats_t *stats)
 {
     rs_map_raster_t r;
     memset(&r, 0, sizeof r);
     rs_status_t st = rs_slam_map_bounds(slam, res, RS_MAP_MARGIN_CELLS, &r);
     if (st != RS_OK) {
-        fprintf(stderr, "rs_run: no map to write: %s\n", rs_strerror(st));
+        /* say why in the run's own terms, not the library's state code */
+        fprintf(stderr, "rs_run: no map to write: no scan was mapped (%llu of %llu refused, %llu without a usable return)\n",
+                (unsigned long long)stats->scans_rejected, (unsigned long long)stats->scans_in,
+                (unsigned long long)stats->scans_odometry_only);
         return -1;
     }
     r.cells = malloc((size_t)r.width * r.height);
@@ -511,6 +520,7 @@ int main(int argc, char **argv)
     uint32_t n = 0;
     rs_log_stats_t ls;
     if (load_log(&o, cfg.max_beams, &scans, &n, &ls) != 0) return 1;
+    check_amplitude_units(&cfg, scans, n); /* before the run: a wrong unit is the likeliest cause of what follows */
     if (o.size_for_log && size_for_log(&cfg, scans, n, (int)o.quiet) != 0) return 3;
 
     size_t bytes = rs_slam_mem_required(&cfg);
@@ -531,7 +541,6 @@ int main(int argc, char **argv)
     qsort(times, o.repeat, sizeof *times, cmp_double);
     double median = times[o.repeat / 2];
     int rc = 0;
-    check_amplitude_units(&cfg, &ro.stats, scans, n);
     if (ro.stats.capacity_errors > 0) {
         report_capacity(&cfg, &ro, scans, n); /* an error, even with --quiet: the map is missing scans */
         rc = 3;
@@ -539,7 +548,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "rs_run: %u scan(s) refused; first at scan %u: %s\n", ro.errors, ro.first_error_scan,
                 rs_strerror(ro.first_error));
     }
-    if (o.map_out && write_map(slam, o.map_out, o.resolution_m) != 0) rc = 1;
+    if (o.map_out && write_map(slam, o.map_out, o.resolution_m, &ro.stats) != 0) rc = 1;
     if (o.traj_out && write_trajectory(slam, o.traj_out, scans, results, status, n) != 0) rc = 1;
     const rs_slam_stats_t *s = &ro.stats;
     double sps = median > 0 ? (double)n / median : 0.0;

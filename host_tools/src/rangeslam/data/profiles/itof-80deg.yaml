@@ -4,7 +4,11 @@ sensor: itof-80deg
 parameters:
   min_range: 0.1
   max_range: 6.0
-  filter.min_amplitude: 20          # ghosts from past the unambiguous range come back darker than this
+  # No filter.min_amplitude: an amplitude is in each camera's own units (raw counts here, real
+  # remissions in another logger's files), so a fixed threshold drops every beam of the next
+  # sensor. Leave-one-log-out over four iToF logs from two simulators chose no threshold (held-out
+  # ATE 0.066-0.161 m; a threshold of 20 counts failed both logs of the other simulator).
+  # Set one in your log's units (rangeslam log-info LOG) or tune it (low: 0, high: data).
   filter.flying_pixel_max_jump: 0.15
   real_time_correlative_scan_matcher:
     linear_search_window: 0.1
