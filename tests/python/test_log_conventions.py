@@ -76,7 +76,7 @@ def test_log_info_reports_what_the_file_declares(logs, tmp_path, capsys):
     assert amp["p50"] != round(amp["p50"])
 
 
-def test_sim_other_lidar_maps_reach_their_floor():
+def test_sim_other_lidar_maps_reach_their_floor(tmp_path):
     """The second simulator's LiDAR logs: Chamfer within 2 cm of the floor its README gives."""
     folder = shared_data() / "sim-other"
     cases = [c for c in find_cases(folder) if c.name.endswith("_lidar")] if folder.is_dir() else []
@@ -84,7 +84,7 @@ def test_sim_other_lidar_maps_reach_their_floor():
         pytest.skip(f"skipped: no sim-other LiDAR logs in {folder}")
     floors = {"small_house_lidar": 0.030, "hospital_section_lidar": 0.028}
     for case in cases:
-        r = score(case, Path(f"/tmp/rangeslam-sim-other-{case.name}"))
+        r = score(case, tmp_path / case.name)
         assert r["refused"] == 0
         assert r["chamfer_mean_m"] <= floors.get(case.name, 0.03) + 0.02, r
 
