@@ -112,6 +112,9 @@ static const rs_config_key_t k_keys[] = {
     F32(139, "health.disputed_rate_suspect", health.disputed_rate_suspect, 0.0, 1.0, 0.15, "health: suspect above this fraction of matches refused by the gate or switched off"),
     F32(140, "health.disputed_rate_broken", health.disputed_rate_broken, 0.0, 1.0, 0.3, "health: broken above this fraction of matches refused by the gate or switched off"),
     U32(141, "health.loop_count_suspect", health.loop_count_suspect, 0, 1000000, 5, "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
+    F32(150, "pruning.redundant_distance", pruning.redundant_distance_m, 0.0, 100.0, 0.5, "a node is redundant when an earlier pass left a node this close, 0 = never retire nodes (m)"),
+    F32(151, "pruning.redundant_angle", pruning.redundant_angle_rad, 0.0, 3.15, 0.5, "... and heading within this (rad)"),
+    F32(152, "pruning.start_fill", pruning.start_fill, 0.0, 1.0, 0.5, "redundant nodes are retired once nodes, stored points or constraints fill this fraction of their capacity, 0 = from the start"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

@@ -38,6 +38,7 @@ typedef struct node {
     uint32_t first_point;
     uint32_t num_points;
     uint32_t searched; /* tried for loop closure on the way */
+    uint32_t seq;      /* insertion order: indices shift when nodes are retired, this never does */
     double travel_m;   /* path length up to this node */
 } node_t;
 
@@ -85,6 +86,8 @@ struct rs_graph {
     uint32_t points_used;
 
     rs_pg_edge_t *edges;
+    uint8_t *edge_kind;      /* edge_kind_t of each edge */
+    uint32_t *edge_remap;    /* scratch of node retirement */
     uint32_t num_edges;
     rs_pose2_t *solve_poses;
     rs_pgsolve_t *solver;
@@ -143,7 +146,16 @@ struct rs_graph {
     uint32_t scored_nodes;
     double travel_m;             /* path length so far */
     double travel_at_last_loop_m;
+    uint32_t num_inserted;       /* nodes ever inserted: the next node's seq */
+    uint32_t nodes_retired;
+    uint32_t loops_dropped;      /* closures of retired nodes not carried on (RS_PRUNE_MAX_CLOSURES) */
 };
+
+typedef enum edge_kind { EDGE_LOCAL = 0, EDGE_ODOM = 1, EDGE_LOOP = 2 } edge_kind_t;
+
+/* A node carries at most this many loop closures composed onto it from retired nodes: the newest
+ * few say where the present pass sits in the map; older ones, composed over many steps, add little. */
+#define RS_PRUNE_MAX_CLOSURES 6u
 
 
 static rs_pgsolve_config_t solver_config(const rs_config_t *cfg)
@@ -216,6 +228,9 @@ static rs_status_t carve(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
     g->points_cap = cfg->max_stored_points;
     g->points = RS_ARENA_NEW(a, rs_point2f_t, g->points_cap);
     g->edges = RS_ARENA_NEW(a, rs_pg_edge_t, cfg->max_constraints);
+    g->edge_kind = RS_ARENA_NEW(a, uint8_t, cfg->max_constraints);
+    g->edge_remap = RS_ARENA_NEW(a, uint32_t, cfg->max_constraints);
+    if (g->edge_kind == NULL || g->edge_remap == NULL) return RS_ERR_NO_MEMORY;
     g->solve_poses = RS_ARENA_NEW(a, rs_pose2_t, cfg->max_nodes);
     const uint32_t ts = cfg->constraint_builder.grid_size_cells;
     const uint32_t lc_levels = cfg->constraint_builder.branch_and_bound_depth - 1u;
@@ -323,8 +338,9 @@ static void start_submap(rs_graph_t *g, int32_t slot, rs_pose2_t local_pose)
  * Constraints */
 
 static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, double wt, double wr,
-                     uint32_t robust)
+                     edge_kind_t kind)
 {
+    const uint32_t robust = kind == EDGE_LOOP;
     RS_ASSERT(g->num_edges < g->cfg.max_constraints);
     rs_pg_edge_t *e = &g->edges[g->num_edges];
     e->from = from;
@@ -337,6 +353,7 @@ static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, do
     e->info[3] = wt;
     e->info[5] = wr;
     e->robust = robust;
+    g->edge_kind[g->num_edges] = (uint8_t)kind;
     const uint32_t k = g->num_edges;
     g->adj_next[2u * k] = g->adj_head[from];
     g->adj_head[from] = 2u * k;
@@ -356,21 +373,22 @@ static int sampler_pulse(rs_graph_t *g, float ratio)
     return 0;
 }
 
-/* The earlier node nearest to `ni` (at least min_index_gap nodes before it, and not within
- * `exclude` of index `avoid`), within max_constraint_distance; -1 when none. */
+/* The earlier node nearest to `ni` (inserted at least min_index_gap nodes before it, and not
+ * within `exclude` insertions of node `avoid`), within max_constraint_distance; -1 when none.
+ * Gaps count insertions (seq), so they mean the same travel whether nodes were retired or not. */
 static int32_t nearest_earlier(const rs_graph_t *g, uint32_t ni, int32_t avoid, uint32_t exclude, double pass_gap_m)
 {
     const rs_constraint_builder_config_t *cb = &g->cfg.constraint_builder;
-    if (ni < cb->min_index_gap) return -1;
     const node_t *nd = &g->nodes[ni];
+    if (nd->seq < cb->min_index_gap) return -1;
     /* Like the search windows, the candidate radius grows with the travel since the last loop
      * closure, up to max_constraint_distance. */
     double radius = 3.0 + 0.1 * (g->travel_m - g->travel_at_last_loop_m);
     if (radius > cb->max_constraint_distance_m) radius = cb->max_constraint_distance_m;
     double best = radius * radius;
     int32_t found = -1;
-    for (uint32_t i = 0; i + cb->min_index_gap <= ni; ++i) {
-        if (avoid >= 0 && (uint32_t)abs((int32_t)i - avoid) <= exclude) continue;
+    for (uint32_t i = 0; i < ni && g->nodes[i].seq + cb->min_index_gap <= nd->seq; ++i) {
+        if (avoid >= 0 && (uint32_t)abs((int32_t)g->nodes[i].seq - (int32_t)g->nodes[avoid].seq) <= exclude) continue;
         if (avoid >= 0 && pass_gap_m > 0.0 &&
             (fabs(g->nodes[i].travel_m - g->nodes[avoid].travel_m) < pass_gap_m || nd->travel_m - g->nodes[i].travel_m < pass_gap_m))
             continue;
@@ -552,7 +570,7 @@ static uint32_t consensus(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2_t ma
     double lo = g->nodes[ci].travel_m, hi = lo;
     for (uint32_t k = 0; k < g->num_pending; ++k) {
         const pending_t *p = &g->pending[k];
-        if (p->ni == ni || p->ni + RS_CONSENSUS_NODES < ni) continue;
+        if (p->ni == ni || g->nodes[p->ni].seq + RS_CONSENSUS_NODES < g->nodes[ni].seq) continue;
         rs_pose2_t d = rs_pose_between(p->correction, cand.correction);
         if (hypot(d.x_m, d.y_m) > RS_CONSENSUS_TRANSLATION_M || fabs(d.yaw_rad) > RS_CONSENSUS_ROTATION_RAD) continue;
         partner[np++] = k;
@@ -597,7 +615,7 @@ static uint32_t accept_closure(rs_graph_t *g, uint32_t ni, uint32_t ci, rs_pose2
     lr->active = 1;
     lr->info_t = cb->loop_closure_translation_weight;
     lr->info_r = cb->loop_closure_rotation_weight;
-    add_edge(g, ci, ni, z, cb->loop_closure_translation_weight, cb->loop_closure_rotation_weight, 1);
+    add_edge(g, ci, ni, z, cb->loop_closure_translation_weight, cb->loop_closure_rotation_weight, EDGE_LOOP);
     g->loop_closures++;
     g->travel_at_last_loop_m = g->travel_m;
     return 1;
@@ -611,11 +629,12 @@ static uint32_t try_loop_closure(rs_graph_t *g, uint32_t ni, uint32_t ci)
         g->loop_skipped_capacity++;
         return 0;
     }
-    uint32_t half = cb->chain_half_length;
-    uint32_t first = ci > half ? ci - half : 0;
-    uint32_t last = ci + half;
-    if (last + cb->min_index_gap > ni) last = ni > cb->min_index_gap ? ni - cb->min_index_gap : 0;
-    if (last < ci) last = ci;
+    /* The chain: the nodes inserted within chain_half_length of ci, and min_index_gap before ni. */
+    const uint32_t half = cb->chain_half_length, cseq = g->nodes[ci].seq, nseq = g->nodes[ni].seq;
+    uint32_t first = ci, last = ci;
+    while (first > 0 && g->nodes[first - 1u].seq + half >= cseq) first--;
+    while (last + 1u < ni && g->nodes[last + 1u].seq <= cseq + half && g->nodes[last + 1u].seq + cb->min_index_gap <= nseq)
+        last++;
     const node_t *cn = &g->nodes[ci];
     render_target(g, first, last, cn->global_pose);
     uint32_t n = lc_point_set(g, &g->nodes[ni]);
@@ -757,6 +776,258 @@ static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
 }
 
 /* ---------------------------------------------------------------------------------------------
+ * Node retirement (pruning.*): a reduced pose graph, as in Johannsson et al. (2013), so that what
+ * is kept grows with the area mapped, not with the time driven. A node that has left the live
+ * window is retired when an earlier pass left a node close to it in position and heading. Its
+ * consecutive edges are composed into one between its neighbours (covariances add), its loop
+ * closures are carried onto the next node, and its scans are re-anchored to the earlier node at
+ * their relative pose then. Everything stays contiguous: nodes, points and edges are compacted. */
+
+static double fill_fraction(const rs_graph_t *g)
+{
+    double f = (double)g->num_nodes / (double)g->cfg.max_nodes;
+    double p = (double)g->points_used / (double)g->points_cap;
+    double e = (double)g->num_edges / (double)g->cfg.max_constraints;
+    if (p > f) f = p;
+    if (e > f) f = e;
+    return f;
+}
+
+/* The newest nodes are never retired: the recent-scan field reads them, and the newest needs a
+ * kept node before it. */
+static uint32_t live_window(const rs_graph_t *g)
+{
+    uint32_t w = g->cfg.local.recent_scans;
+    return w > 1u ? w : 1u;
+}
+
+/* The nearest earlier node within redundant_distance and redundant_angle of node k, or -1:
+ * from an earlier pass through the same place, or the node before it on a slow stretch or a
+ * turn (what is kept then thins to one node per redundant_distance or redundant_angle).
+ * O(nodes). */
+static int32_t redundant_with(const rs_graph_t *g, uint32_t k)
+{
+    const rs_pruning_config_t *pc = &g->cfg.pruning;
+    const rs_pose2_t p = g->nodes[k].global_pose;
+    double best = (double)pc->redundant_distance_m * (double)pc->redundant_distance_m;
+    int32_t found = -1;
+    for (uint32_t i = 0; i < k; ++i) {
+        const rs_pose2_t *q = &g->nodes[i].global_pose;
+        double dx = q->x_m - p.x_m, dy = q->y_m - p.y_m, d = dx * dx + dy * dy;
+        if (d >= best || fabs(rs_wrap_angle(q->yaw_rad - p.yaw_rad)) > (double)pc->redundant_angle_rad) continue;
+        best = d;
+        found = (int32_t)i;
+    }
+    return found;
+}
+
+/* Information of measurement a followed by b: the covariances add, plus a's rotation uncertainty
+ * swinging b's translation (lever_m long). Diagonal, as every edge here. */
+static void compose_info(double at, double ar, double bt, double br, double lever_m, double *out_t, double *out_r)
+{
+    if (at <= 0.0 || ar <= 0.0 || bt <= 0.0 || br <= 0.0) {
+        *out_t = 0.0;
+        *out_r = 0.0;
+        return;
+    }
+    *out_t = 1.0 / (1.0 / at + 1.0 / bt + lever_m * lever_m / ar);
+    *out_r = 1.0 / (1.0 / ar + 1.0 / br);
+}
+
+static void set_info(rs_pg_edge_t *e, double t, double r)
+{
+    memset(e->info, 0, sizeof e->info);
+    e->info[0] = t;
+    e->info[3] = t;
+    e->info[5] = r;
+}
+
+static loop_rec_t *loop_of_edge(rs_graph_t *g, uint32_t edge)
+{
+    for (uint32_t k = 0; k < g->num_loops; ++k) {
+        if (g->loops[k].edge == edge) return &g->loops[k];
+    }
+    return NULL;
+}
+
+#define EDGE_DEAD UINT32_MAX
+
+/* Moves loop closure e off node k onto k + 1 (step: k + 1 in k's frame, with its information). */
+static void carry_closure(rs_graph_t *g, uint32_t e, uint32_t k, rs_pose2_t step, double step_t, double step_r)
+{
+    rs_pg_edge_t *ed = &g->edges[e];
+    loop_rec_t *lr = loop_of_edge(g, e);
+    rs_pose2_t z = {ed->dx_m, ed->dy_m, ed->dyaw_rad};
+    double lever;
+    if (ed->to == k) {
+        z = rs_pose_compose(z, step);
+        lever = hypot(step.x_m, step.y_m);
+        ed->to = k + 1u;
+    } else {
+        lever = hypot(z.x_m, z.y_m);
+        z = rs_pose_compose(rs_pose_inverse(step), z);
+        ed->from = k + 1u;
+    }
+    if (ed->from == ed->to || lr == NULL) {
+        g->edge_remap[e] = EDGE_DEAD;
+        g->loops_dropped++;
+        return;
+    }
+    ed->dx_m = z.x_m;
+    ed->dy_m = z.y_m;
+    ed->dyaw_rad = z.yaw_rad;
+    /* The closure's own information first, the step's after it. */
+    compose_info(lr->info_t, lr->info_r, step_t, step_r, lever, &lr->info_t, &lr->info_r);
+    set_info(ed, lr->active ? lr->info_t : 0.0, lr->active ? lr->info_r : 0.0);
+}
+
+/* Keeps the RS_PRUNE_MAX_CLOSURES most informative loop closures on node n. */
+static void cap_closures(rs_graph_t *g, uint32_t n)
+{
+    for (;;) {
+        uint32_t count = 0, weakest = EDGE_DEAD;
+        double weakest_t = 0.0;
+        for (uint32_t k = 0; k < g->num_loops; ++k) {
+            const loop_rec_t *lr = &g->loops[k];
+            const rs_pg_edge_t *e = &g->edges[lr->edge];
+            if (g->edge_remap[lr->edge] == EDGE_DEAD || (e->from != n && e->to != n)) continue;
+            count++;
+            if (weakest == EDGE_DEAD || lr->info_t < weakest_t) {
+                weakest = lr->edge;
+                weakest_t = lr->info_t;
+            }
+        }
+        if (count <= RS_PRUNE_MAX_CLOSURES) return;
+        g->edge_remap[weakest] = EDGE_DEAD;
+        g->loops_dropped++;
+    }
+}
+
+/* Drops dead edges and loop records, removes node k from every index, and rebuilds the adjacency. */
+static void compact_after_retiring(rs_graph_t *g, uint32_t k)
+{
+    uint32_t w = 0;
+    for (uint32_t e = 0; e < g->num_edges; ++e) {
+        if (g->edge_remap[e] == EDGE_DEAD) continue;
+        g->edge_remap[e] = w;
+        rs_pg_edge_t ed = g->edges[e];
+        if (ed.from > k) ed.from--;
+        if (ed.to > k) ed.to--;
+        g->edges[w] = ed;
+        g->edge_kind[w] = g->edge_kind[e];
+        w++;
+    }
+    g->num_edges = w;
+    uint32_t lw = 0;
+    for (uint32_t i = 0; i < g->num_loops; ++i) {
+        loop_rec_t lr = g->loops[i];
+        if (g->edge_remap[lr.edge] == EDGE_DEAD) continue;
+        lr.edge = g->edge_remap[lr.edge];
+        g->loops[lw++] = lr;
+    }
+    g->num_loops = lw;
+    const node_t *nk = &g->nodes[k];
+    const uint32_t first = nk->first_point, np = nk->num_points;
+    memmove(&g->points[first], &g->points[first + np], sizeof(rs_point2f_t) * (g->points_used - first - np));
+    g->points_used -= np;
+    memmove(&g->nodes[k], &g->nodes[k + 1u], sizeof(node_t) * (g->num_nodes - k - 1u));
+    for (uint32_t i = 0; i < g->num_nodes; ++i) g->adj_head[i] = UINT32_MAX;
+    g->num_nodes--;
+    for (uint32_t i = k; i < g->num_nodes; ++i) g->nodes[i].first_point -= np;
+    uint32_t pw = 0;
+    for (uint32_t i = 0; i < g->num_pending; ++i) {
+        pending_t p = g->pending[i];
+        if (p.ni == k || p.ci == k) continue;
+        if (p.ni > k) p.ni--;
+        if (p.ci > k) p.ci--;
+        g->pending[pw++] = p;
+    }
+    g->num_pending = pw;
+    for (uint32_t e = 0; e < g->num_edges; ++e) {
+        const rs_pg_edge_t *ed = &g->edges[e];
+        g->adj_next[2u * e] = g->adj_head[ed->from];
+        g->adj_head[ed->from] = 2u * e;
+        g->adj_next[2u * e + 1u] = g->adj_head[ed->to];
+        g->adj_head[ed->to] = 2u * e + 1u;
+    }
+}
+
+/* Retires node k (0 < k < num_nodes - 1) in favour of earlier node q; reports it in *res. */
+static void retire_node(rs_graph_t *g, uint32_t k, uint32_t q, rs_scan_result_t *res)
+{
+    const node_t *na = &g->nodes[k - 1u], *nk = &g->nodes[k], *nb = &g->nodes[k + 1u];
+    res->retired = 1;
+    res->retired_index = k;
+    res->retired_anchor = q;
+    res->retired_in_anchor = rs_pose_between(g->nodes[q].global_pose, nk->global_pose);
+    int32_t la = -1, lb = -1, oa = -1, ob = -1;
+    for (uint32_t e = 0; e < g->num_edges; ++e) {
+        g->edge_remap[e] = 0;
+        const rs_pg_edge_t *ed = &g->edges[e];
+        if (g->edge_kind[e] == EDGE_LOOP) continue;
+        int32_t *before = g->edge_kind[e] == EDGE_LOCAL ? &la : &oa;
+        int32_t *after = g->edge_kind[e] == EDGE_LOCAL ? &lb : &ob;
+        if (ed->from == k - 1u && ed->to == k) *before = (int32_t)e;
+        if (ed->from == k && ed->to == k + 1u) *after = (int32_t)e;
+    }
+    RS_ASSERT(la >= 0 && lb >= 0);
+    /* Local SLAM: one edge k-1 -> k+1, the local poses' own relation. */
+    const rs_pose2_t step = rs_pose_between(nk->local_pose, nb->local_pose);
+    const double step_t = g->edges[lb].info[0], step_r = g->edges[lb].info[5];
+    rs_pg_edge_t *ea = &g->edges[la];
+    double t, r;
+    compose_info(ea->info[0], ea->info[5], step_t, step_r, hypot(step.x_m, step.y_m), &t, &r);
+    rs_pose2_t z = rs_pose_between(na->local_pose, nb->local_pose);
+    ea->to = k + 1u;
+    ea->dx_m = z.x_m;
+    ea->dy_m = z.y_m;
+    ea->dyaw_rad = z.yaw_rad;
+    set_info(ea, t, r);
+    g->edge_remap[lb] = EDGE_DEAD;
+    /* Odometry the same, when both steps have it. */
+    if (oa >= 0 && ob >= 0) {
+        rs_pg_edge_t *eo = &g->edges[oa];
+        const rs_pose2_t ostep = rs_pose_between(nk->odom, nb->odom);
+        compose_info(eo->info[0], eo->info[5], g->edges[ob].info[0], g->edges[ob].info[5],
+                     hypot(ostep.x_m, ostep.y_m), &t, &r);
+        z = rs_pose_between(na->odom, nb->odom);
+        eo->to = k + 1u;
+        eo->dx_m = z.x_m;
+        eo->dy_m = z.y_m;
+        eo->dyaw_rad = z.yaw_rad;
+        set_info(eo, t, r);
+        g->edge_remap[ob] = EDGE_DEAD;
+    } else {
+        if (oa >= 0) g->edge_remap[oa] = EDGE_DEAD;
+        if (ob >= 0) g->edge_remap[ob] = EDGE_DEAD;
+    }
+    for (uint32_t e = 0; e < g->num_edges; ++e) {
+        const rs_pg_edge_t *ed = &g->edges[e];
+        if (g->edge_kind[e] == EDGE_LOOP && g->edge_remap[e] != EDGE_DEAD && (ed->from == k || ed->to == k))
+            carry_closure(g, e, k, step, step_t, step_r);
+    }
+    cap_closures(g, k + 1u);
+    compact_after_retiring(g, k);
+    g->nodes_retired++;
+}
+
+/* After an insertion: retires the node leaving the live window when it is redundant and the graph
+ * is past pruning.start_fill. Returns 1 when a node was retired. */
+static uint32_t maybe_retire(rs_graph_t *g, rs_scan_result_t *res)
+{
+    const rs_pruning_config_t *pc = &g->cfg.pruning;
+    if (pc->redundant_distance_m <= 0.0f || fill_fraction(g) < (double)pc->start_fill) return 0;
+    const uint32_t w = live_window(g);
+    if (g->num_nodes < w + 2u) return 0;
+    const uint32_t k = g->num_nodes - 1u - w;
+    if (k == 0) return 0;
+    int32_t q = redundant_with(g, k);
+    if (q < 0) return 0;
+    retire_node(g, k, (uint32_t)q, res);
+    return 1;
+}
+
+/* ---------------------------------------------------------------------------------------------
  * Scans */
 
 /* Stamps the last recent_scans nodes, at their local poses, into the field centred on `centre`:
@@ -891,6 +1162,7 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     nd->odom = in->odom;
     nd->has_odom = in->has_odom;
     nd->searched = 0;
+    nd->seq = g->num_inserted++;
     nd->travel_m = g->travel_m;
     nd->first_point = g->points_used;
     nd->num_points = n;
@@ -921,12 +1193,14 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
             if (chi2 > c->health.odom_chi2) g->odom_disagree++;
         }
         add_edge(g, ni - 1, ni, rs_pose_between(prev->local_pose, pose), c->optimization.local_slam_translation_weight,
-                 c->optimization.local_slam_rotation_weight, 0);
+                 c->optimization.local_slam_rotation_weight, EDGE_LOCAL);
         if (nd->has_odom && prev->has_odom && c->optimization.odometry_translation_weight > 0.0f) {
             add_edge(g, ni - 1, ni, rs_pose_between(prev->odom, nd->odom), c->optimization.odometry_translation_weight,
-                     c->optimization.odometry_rotation_weight, 0);
+                     c->optimization.odometry_rotation_weight, EDGE_ODOM);
         }
     }
+
+    if (maybe_retire(g, res)) ni--;
 
     /* Submap lifecycle: a new submap every num_range_data insertions; the older one finishes. */
     uint32_t loops = 0;
@@ -1059,6 +1333,8 @@ void rs_graph_fill_stats(const rs_graph_t *g, rs_slam_stats_t *s)
         if (lr->chi2 > g->cfg.health.loop_chi2) s->loop_closures_strained++;
     }
     s->loop_residual_rms_m = active > 0 ? (float)sqrt(sum2 / active) : 0.0f;
+    s->nodes_retired = g->nodes_retired;
+    s->loop_closures_dropped = g->loops_dropped;
     s->stored_points = g->points_used;
     s->constraints = g->num_edges;
 }

@@ -196,6 +196,17 @@ rs_status_t rs_slam_add_scan(rs_slam_t *s, const rs_scan_t *scan, const rs_pose2
     return st;
 }
 
+void rs_scan_result_reanchor(const rs_scan_result_t *event, rs_scan_result_t *earlier)
+{
+    if (!event->retired || earlier->node_index < event->retired_index) return;
+    if (earlier->node_index > event->retired_index) {
+        earlier->node_index--;
+        return;
+    }
+    earlier->node_index = event->retired_anchor;
+    earlier->pose_in_node = rs_pose_compose(event->retired_in_anchor, earlier->pose_in_node);
+}
+
 rs_status_t rs_slam_finish(rs_slam_t *s)
 {
     RS_VERIFY(s != NULL, RS_ERR_INVALID_ARG);

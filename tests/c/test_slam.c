@@ -391,6 +391,7 @@ static void test_full_node_pool_refuses_scans_and_keeps_map(void **state)
     rs_config_t cfg;
     synth_small_config(&cfg);
     cfg.max_nodes = 30;
+    cfg.pruning.redundant_distance_m = 0.0f; /* nothing retired: the pool really runs out */
     size_t need = rs_slam_mem_required(&cfg);
     void *arena = __real_malloc(need);
     rs_slam_t *slam;

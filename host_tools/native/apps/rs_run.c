@@ -173,12 +173,18 @@ static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out,
     return 0;
 }
 
+#define GROWTH_SAMPLES 256u
+
 typedef struct run_output {
     rs_slam_stats_t stats;
     double seconds;
     uint32_t errors;
     uint32_t first_error_scan;
     rs_status_t first_error;
+    /* What the graph keeps as the log plays: every GROWTH_EVERY scans, [scan, nodes, stored points,
+     * constraints, nodes retired]. */
+    uint32_t growth[GROWTH_SAMPLES][5];
+    uint32_t growth_count;
 } run_output_t;
 
 static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loaded_scan_t *scans, uint32_t n,
@@ -191,9 +197,30 @@ static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loa
         return -1;
     }
     memset(ro, 0, sizeof *ro);
+    const uint32_t growth_every = n / (GROWTH_SAMPLES - 1u) + 1u;
     double t0 = now_s();
     for (uint32_t i = 0; i < n; ++i) {
         status[i] = rs_slam_add_scan(slam, &scans[i].scan, scans[i].has_odom ? &scans[i].odom : NULL, &results[i]);
+        if (status[i] >= 0 && results[i].retired) {
+            /* A redundant node was retired: re-anchor the scans that hang on it (the newest ones). */
+            for (uint32_t j = i; j-- > 0;) {
+                if (status[j] < 0) continue;
+                if (results[j].node_index < results[i].retired_index) break;
+                rs_scan_result_reanchor(&results[i], &results[j]);
+            }
+        }
+        if ((i + 1u) % growth_every == 0u || i + 1u == n) {
+            rs_slam_stats_t gs;
+            rs_slam_get_stats(slam, &gs);
+            if (ro->growth_count < GROWTH_SAMPLES) {
+                uint32_t *row = ro->growth[ro->growth_count++];
+                row[0] = i + 1u;
+                row[1] = gs.nodes;
+                row[2] = (uint32_t)gs.stored_points;
+                row[3] = gs.constraints;
+                row[4] = gs.nodes_retired;
+            }
+        }
         if (status[i] < 0) {
             if (ro->errors++ == 0) {
                 ro->first_error = status[i];
@@ -557,6 +584,10 @@ int main(int argc, char **argv)
                ro.errors, (unsigned long long)s->scans_motion_filtered, (unsigned long long)s->scans_odometry_only);
         printf("nodes          %u\nsubmaps        %u\nloop closures  %u (searches %u)\noptimizations  %u\n",
                s->nodes, s->submaps, s->loop_closures, s->loop_searches, s->optimizations);
+        if (s->nodes_retired > 0u)
+            printf("retired        %u redundant nodes (their scans re-anchored), %u of their closures dropped; "
+                   "stored points %llu, constraints %u\n",
+                   s->nodes_retired, s->loop_closures_dropped, (unsigned long long)s->stored_points, s->constraints);
         printf("beams dropped  invalid %llu, no return %llu, range %llu, amplitude %llu, flying %llu, voxel %llu\n",
                (unsigned long long)s->beams_invalid, (unsigned long long)s->beams_no_return,
                (unsigned long long)s->beams_out_of_range,
@@ -593,7 +624,8 @@ int main(int argc, char **argv)
                 "\"shared_history_nodes\": %u, "
                 "\"time_policy\": \"%s\", \"scans_without_odom\": %u, \"stored_points\": %llu, "
                 "\"constraints\": %u, \"scans_odometry_only\": %llu, \"scans_range_declared\": %u, \"declared_max_range_m\": [%.6g, %.6g], "
-                "\"inferred_max_range_m\": %.6g, \"no_return_ranges\": %u",
+                "\"inferred_max_range_m\": %.6g, \"no_return_ranges\": %u, \"nodes_retired\": %u, "
+                "\"loop_closures_dropped\": %u",
                 sps, bytes, (unsigned long long)s->beams_in, (unsigned long long)s->beams_invalid,
                 (unsigned long long)s->beams_no_return,
                 (unsigned long long)s->beams_out_of_range, (unsigned long long)s->beams_low_amplitude,
@@ -601,9 +633,13 @@ int main(int argc, char **argv)
                 s->map_tiles_peak, s->particles_collapsed, s->shared_history_nodes, ls.time_policy == RS_LOG_TIME_STAMPS ? "stamps" : "line_order", ls.scans_without_odom,
                 (unsigned long long)s->stored_points, s->constraints, (unsigned long long)s->scans_odometry_only, ls.scans_range_declared,
                 (double)ls.declared_max_range_min_m, (double)ls.declared_max_range_max_m,
-                (double)ls.inferred_max_range_m, ls.no_return_ranges);
+                (double)ls.inferred_max_range_m, ls.no_return_ranges, s->nodes_retired, s->loop_closures_dropped);
         print_health_json(f, slam, s);
-        fprintf(f, "}\n");
+        fprintf(f, ", \"growth\": [");
+        for (uint32_t g = 0; g < ro.growth_count; ++g)
+            fprintf(f, "%s[%u, %u, %u, %u, %u]", g ? ", " : "", ro.growth[g][0], ro.growth[g][1], ro.growth[g][2],
+                    ro.growth[g][3], ro.growth[g][4]);
+        fprintf(f, "]}\n");
         fclose(f);
     }
     return rc;

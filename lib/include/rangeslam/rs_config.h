@@ -161,6 +161,17 @@ typedef struct rs_health_config {
     uint32_t loop_count_suspect;  /* suspect also at this many strained closures, whatever the rate; 0 = off */
 } rs_health_config_t;
 
+/* Redundant-node retirement (graph front-end; docs/core.md): once the graph fills past start_fill
+ * of any capacity, a node that has left the local window is retired when an earlier pass left a
+ * node within redundant_distance and redundant_angle of it. Its edges are composed onto its
+ * neighbours, its scans are re-anchored to that earlier node, so memory grows with the area
+ * mapped, not with the time driven. */
+typedef struct rs_pruning_config {
+    float redundant_distance_m; /* 0 = never retire */
+    float redundant_angle_rad;
+    float start_fill;           /* fraction of the fullest capacity (nodes, points, constraints) */
+} rs_pruning_config_t;
+
 typedef struct rs_config {
     uint32_t algorithm; /* rs_algorithm_t */
     uint32_t seed;
@@ -177,6 +188,7 @@ typedef struct rs_config {
     rs_hector_config_t hector;
     rs_rbpf_config_t rbpf;
     rs_health_config_t health;
+    rs_pruning_config_t pruning;
 } rs_config_t;
 
 /* FILLS *cfg with the documented defaults (see rs_config_keys). Never fails. */

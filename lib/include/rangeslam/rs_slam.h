@@ -69,6 +69,8 @@ typedef struct rs_slam_stats {
     uint32_t odom_disagreements;         /* ... where matching and odometry disagree beyond health.odom_chi2 */
     uint32_t loop_closures_consensus;    /* refused by the gate, then accepted by consensus (counted in
                                           * loop_closures, not in loop_closures_rejected) */
+    uint32_t nodes_retired;              /* redundant nodes retired (pruning.*), their scans re-anchored */
+    uint32_t loop_closures_dropped;      /* closures of retired nodes not carried on to the next node */
     uint32_t health;                     /* rs_health_t */
     uint32_t health_flags;               /* RS_HEALTH_* bits: which evidence is past its suspect threshold */
 } rs_slam_stats_t;
@@ -94,7 +96,21 @@ typedef struct rs_scan_result {
                                scan's final pose */
     float match_score;      /* mean occupancy probability at the matched points, 0..1 */
     uint32_t loop_closures_added;
+    /* Set when this scan's insertion retired a redundant earlier node (pruning.*): scans anchored
+     * to retired_index are now anchored to retired_anchor (an earlier node, kept), the retired
+     * node's pose in its frame being retired_in_anchor, and every node above retired_index moved
+     * down by one. A caller that keeps earlier results applies rs_scan_result_reanchor to them. */
+    uint32_t retired;
+    uint32_t retired_index;
+    uint32_t retired_anchor;
+    rs_pose2_t retired_in_anchor;
 } rs_scan_result_t;
+
+/* Brings an earlier result up to date with a retirement reported in `event` (event->retired set):
+ * re-anchors it when it was anchored to the retired node, renumbers it when it was anchored above.
+ * BORROWS event; MODIFIES *earlier in place. O(1). Results anchored below retired_index are never
+ * touched, so a caller walking its results back from the newest can stop at the first of those. */
+void rs_scan_result_reanchor(const rs_scan_result_t *event, rs_scan_result_t *earlier);
 
 /* Bytes the instance needs for cfg, including alignment slack; 0 when cfg is invalid.
  * O(1). Deterministic: depends only on the capacities in cfg. */
@@ -116,7 +132,8 @@ rs_status_t rs_slam_init(rs_slam_t **out, const rs_config_t *cfg, void *arena, s
  *   RS_ERR_TIME      stamp earlier than the previous scan's
  *   RS_ERR_BAD_INPUT fewer than 3 usable beams after filtering and no odometry (or no scan
  *                    before it), a non-finite odometry pose, or more beams than capacity.max_beams
- *   RS_ERR_CAPACITY  node, submap or constraint pool full (the map is frozen from then on)
+ *   RS_ERR_CAPACITY  node, submap or constraint pool full (the map is frozen from then on); with
+ *                    pruning on (the default), only once the area mapped outgrows the pools
  * Cost: local matching O(window cells x beams) plus, every optimize_every_n_nodes nodes, one
  * global optimisation (bounded by optimization_problem.max_num_iterations). */
 rs_status_t rs_slam_add_scan(rs_slam_t *slam, const rs_scan_t *scan, const rs_pose2_t *odom,

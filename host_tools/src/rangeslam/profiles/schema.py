@@ -224,6 +224,12 @@ KEYS: tuple[Key, ...] = (
         "health: broken above this fraction of matches refused by the gate or switched off"),
     Key(141, "health.loop_count_suspect", "u32", 0, 1000000, 5,
         "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
+    Key(150, "pruning.redundant_distance", "f32", 0, 100, 0.5,
+        "a node is redundant when an earlier pass left a node this close, 0 = never retire nodes (m)"),
+    Key(151, "pruning.redundant_angle", "f32", 0, 3.1499999999999999, 0.5,
+        "... and heading within this (rad)"),
+    Key(152, "pruning.start_fill", "f32", 0, 1, 0.5,
+        "redundant nodes are retired once nodes, stored points or constraints fill this fraction of their capacity, 0 = from the start"),
 )
 
 SENSORS: dict[str, int] = {
