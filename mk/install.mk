@@ -1,5 +1,7 @@
-# install: the core as static and shared library, its headers, rangeslam.pc and the native programs.
+# install: the core as static and shared library, its headers, rangeslam.pc and every native program
+# the host tools run (rs_*, rangeslamd, ceres_align, ceres_pgsolve: all of HOST_PROGRAMS).
 #   make install PREFIX=/opt/rangeslam [DESTDIR=/tmp/stage]
+# The Python tools find the programs on PATH, or with RANGESLAM_PREFIX=PREFIX (docs/install.md).
 # The shared library is built from its own position-independent objects ($(BUILD)/obj-pic), so the
 # static archive keeps the exact code the tests and benchmarks run.
 PREFIX ?= /usr/local
@@ -11,7 +13,7 @@ LIB_SO_REAL := $(BUILD)/librangeslam.so.$(RS_VERSION)
 LIB_SO_NAME := librangeslam.so.$(RS_SOVERSION)
 LIB_SO := $(BUILD)/librangeslam.so
 RS_PC := $(BUILD)/rangeslam.pc
-INSTALL_PROGRAMS := $(filter $(BUILD)/bin/rs_% $(BUILD)/bin/rangeslamd,$(HOST_PROGRAMS))
+INSTALL_PROGRAMS := $(HOST_PROGRAMS)
 INSTALL_HEADERS := $(sort $(wildcard lib/include/rangeslam/*.h))
 # For tests/python/test_install.py: which build directory to install from.
 export RANGESLAM_BUILD := $(abspath $(BUILD))
@@ -43,7 +45,7 @@ $(RS_PC): mk/install.mk host_tools/pyproject.toml
 shared: $(LIB_SO) ## build the shared core library librangeslam.so (position-independent objects)
 
 # The prefix is baked into rangeslam.pc, so it is rewritten on every install.
-install: $(LIB) $(LIB_SO) $(INSTALL_PROGRAMS) ## install libs, headers, rangeslam.pc and rs_* programs under PREFIX
+install: $(LIB) $(LIB_SO) $(INSTALL_PROGRAMS) ## install libs, headers, rangeslam.pc and every host program (rs_*, ceres_*) under PREFIX
 	@rm -f $(RS_PC)
 	@$(MAKE) --no-print-directory PREFIX=$(PREFIX) $(RS_PC)
 	install -d $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/include/rangeslam $(DESTDIR)$(PREFIX)/bin

@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "docs" / "examples" / "minimal_slam.c"
-PROGRAMS = ("rs_run", "rs_log_info", "rs_pgo", "rangeslamd")
+PROGRAMS = ("rs_run", "rs_log_info", "rs_pgo", "rangeslamd", "ceres_align")
 HEADERS = ("rs_slam.h", "rs_config.h", "rs_types.h", "rs_pgsolve.h")
 
 
@@ -53,9 +53,10 @@ def test_layout(prefix: Path) -> None:
     assert os.readlink(lib / "librangeslam.so.0") == real[0].name
     for h in HEADERS:
         assert (prefix / "include" / "rangeslam" / h).is_file(), h
+    # every program the host tools run, the Ceres ones included (eval and tune-profile need ceres_align)
     assert sorted(p.name for p in (prefix / "bin").iterdir()) == sorted(
         ["rangeslamd", "rs_decode", "rs_emulate", "rs_log_info", "rs_pgo", "rs_profile_tool",
-         "rs_record", "rs_run"])
+         "rs_record", "rs_run", "ceres_align", "ceres_pgsolve"])
     soname = subprocess.run(["objdump", "-p", str(real[0])], capture_output=True, text=True,
                             check=True).stdout
     assert re.search(r"SONAME\s+librangeslam\.so\.0\b", soname)

@@ -26,7 +26,7 @@ EPILOG = """examples:
   python -m rangeslam.benchmarks.solver bench --repeat 3      times, ratio core/Ceres, costs, arena bytes
   python -m rangeslam.benchmarks.solver bench --huber 1 --plot /tmp/solver.png
 The graphs are read from $RANGESLAM_SHARED_DATA/posegraphs (default ../shared/data/posegraphs);
-the programs from $RANGESLAM_BIN_DIR (default build/bin).
+the programs by the search order of rangeslam.native (docs/install.md).
 """
 
 

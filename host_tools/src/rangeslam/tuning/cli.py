@@ -20,7 +20,8 @@ EPILOG = """examples:
   tune-profile transfer --space paper5 --data D.yaml --train intel,aces --validate csail --budget 40 --out T.yaml
 
 The trial database and per-trial files go to --workdir (default: PROFILE.tuning/ beside --out).
-Search spaces shipped: paper5 (the paper's five), graph12 (plus the local matcher). See docs/tuning.md.
+Search spaces shipped: paper5 (the paper's five), graph12 (plus the local matcher), hector (the Hector
+front-end), rbpf (the particle filter). See docs/tuning.md.
 A command runner gets {profile} {log} {gt} {map} {map_pgm} {map_base} {traj} {workdir} {seed} {dataset}
 {python}; it must write the map_server map {map}, which `rangeslam eval` scores against the data file's
 ground truth. --render-template fills a configuration file's {{name}} placeholders with the trial's
@@ -29,7 +30,7 @@ parameters (an external space: `schema: external`, see docs/tuning.md).
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--space", required=True, help="search space YAML, or a shipped name (paper5, graph12)")
+    p.add_argument("--space", required=True, help="search space YAML, or a shipped name (paper5, graph12, hector, rbpf)")
     p.add_argument("--data", required=True, type=Path, help="data file: logs and ground-truth maps")
     p.add_argument("--budget", required=True, type=int, help="trials (per training environment for transfer)")
     p.add_argument("--out", required=True, type=Path, help="profile YAML to write")
