@@ -4,7 +4,7 @@
  *
  *   rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt] [--json FILE]
  *          [--format auto|carmen|hokuyo] [--resolution M] [--repeat N] [--no-odom] [--quiet]
- *          [--declared-max-range M] [--size-for-log] [--sensor NAME]
+ *          [--declared-max-range M] [--size-for-log] [--sensor NAME] [--progress-fd FD]
  *   rs_run --list-keys
  *
  * LOG is a CARMEN or Hokuyo log (rshost/log_reader.h) or a capture (.cap), which is read through
@@ -15,6 +15,7 @@
  */
 #include <errno.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -44,6 +45,7 @@ typedef struct options {
     uint32_t quiet;
     uint32_t size_for_log;
     float declared_max_range_m;
+    int progress_fd; /* -1: none */
 } options_t;
 
 static void usage(FILE *f)
@@ -55,6 +57,7 @@ static void usage(FILE *f)
             "  --declared-max-range M  readings at or beyond M are no return (overrides the log; -1: none)\n"
             "  --size-for-log          size capacity.* from a pre-pass over the log, then map with them\n"
             "  --sensor NAME           driver parser of a capture LOG (default: the one that decodes it)\n"
+            "  --progress-fd FD        write `DONE TOTAL` scan counts to FD while mapping (a progress bar's feed)\n"
             "exit status: 0 ok, 1 error, 2 bad arguments, 3 scans refused for capacity\n"
             "       rs_run --list-keys      print the parameter schema (id name type min max default doc)\n");
 }
@@ -64,6 +67,16 @@ static double now_s(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* At most five lines a second, and the last one always: enough for a bar, nothing for the timing. */
+static void progress(int fd, uint32_t done, uint32_t total, double *last_s)
+{
+    if (fd < 0) return;
+    double t = now_s();
+    if (done < total && t - *last_s < 0.2) return;
+    *last_s = t;
+    dprintf(fd, "%u %u\n", done, total);
 }
 
 static int list_keys(void)
@@ -182,7 +195,8 @@ typedef struct run_output {
 } run_output_t;
 
 static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loaded_scan_t *scans, uint32_t n,
-                    rs_scan_result_t *results, rs_status_t *status, rs_slam_t **out_slam, run_output_t *ro)
+                    rs_scan_result_t *results, rs_status_t *status, rs_slam_t **out_slam, run_output_t *ro,
+                    int progress_fd)
 {
     rs_slam_t *slam = NULL;
     rs_status_t st = rs_slam_init(&slam, cfg, arena, bytes);
@@ -191,9 +205,11 @@ static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loa
         return -1;
     }
     memset(ro, 0, sizeof *ro);
-    double t0 = now_s();
+    double t0 = now_s(), last_progress_s = 0.0;
+    progress(progress_fd, 0, n, &last_progress_s);
     for (uint32_t i = 0; i < n; ++i) {
         status[i] = rs_slam_add_scan(slam, &scans[i].scan, scans[i].has_odom ? &scans[i].odom : NULL, &results[i]);
+        progress(progress_fd, i + 1, n, &last_progress_s);
         if (status[i] < 0) {
             if (ro->errors++ == 0) {
                 ro->first_error = status[i];
@@ -265,7 +281,7 @@ static int size_for_log(rs_config_t *cfg, const loaded_scan_t *scans, uint32_t n
     rs_slam_t *slam = NULL;
     run_output_t ro;
     int rc = -1;
-    if (arena && results && status && run_once(&big, arena, bytes, scans, n, results, status, &slam, &ro) == 0) {
+    if (arena && results && status && run_once(&big, arena, bytes, scans, n, results, status, &slam, &ro, -1) == 0) {
         if (ro.stats.capacity_errors == 0) {
             cfg->max_nodes = clamp_key("capacity.max_nodes", 1.1 * (double)ro.stats.nodes + 16.0);
             if (cfg->algorithm == RS_ALGORITHM_GRAPH) {
@@ -455,6 +471,7 @@ int main(int argc, char **argv)
     options_t o;
     memset(&o, 0, sizeof o);
     o.repeat = 1;
+    o.progress_fd = -1;
     rs_config_t cfg;
     rs_config_default(&cfg);
     for (int i = 1; i < argc; ++i) {
@@ -480,6 +497,15 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--json")) o.json_out = v;
         else if (!strcmp(a, "--resolution")) o.resolution_m = strtof(v, NULL);
         else if (!strcmp(a, "--repeat")) o.repeat = (uint32_t)strtoul(v, NULL, 10);
+        else if (!strcmp(a, "--progress-fd")) {
+            char *end = NULL;
+            long fd = strtol(v, &end, 10);
+            if (end == v || *end != '\0' || fd < 0 || fd > 1023) {
+                fprintf(stderr, "rs_run: --progress-fd expects a file descriptor number, got '%s'\n", v);
+                return 2;
+            }
+            o.progress_fd = (int)fd;
+        }
         else if (!strcmp(a, "--declared-max-range")) {
             char *end = NULL;
             o.declared_max_range_m = strtof(v, &end);
@@ -535,7 +561,9 @@ int main(int argc, char **argv)
     rs_slam_t *slam = NULL;
     run_output_t ro;
     for (uint32_t r = 0; r < o.repeat; ++r) {
-        if (run_once(&cfg, arena, bytes, scans, n, results, status, &slam, &ro) != 0) return 1;
+        /* only the first repeat feeds the bar: the others time the same work */
+        if (run_once(&cfg, arena, bytes, scans, n, results, status, &slam, &ro, r == 0 ? o.progress_fd : -1) != 0)
+            return 1;
         times[r] = ro.seconds;
     }
     qsort(times, o.repeat, sizeof *times, cmp_double);

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import tempfile
+import threading
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
 
-from .native import run_native
+from .errors import NativeError
+from .native import binary, run_native
+
+#: called with (scans done, scans in the log) while the core maps
+ProgressFn = Callable[[int, int], None]
 from .profiles.text import format_value
 
 
@@ -29,12 +36,13 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
              algorithm: int | None = None, fmt: str = "auto", repeat: int = 1,
              resolution: float | None = None, no_odom: bool = False, quiet: bool = True,
              timeout: float | None = None, declared_max_range: float | None = None,
-             size_for_log: bool = False, sensor: str | None = None) -> RunResult:
+             size_for_log: bool = False, sensor: str | None = None,
+             progress: ProgressFn | None = None) -> RunResult:
     """Runs the core once (or `repeat` times for timing) and returns its figures.
 
     declared_max_range overrides the maximum range the log declares (-1: none); size_for_log sizes
     the capacities from a pre-pass; sensor names the driver parser of a capture log (default: the one
-    that decodes it). Raises NativeError when the program fails (bad parameter,
+    that decodes it); progress, when given, is fed the scan count as the core maps. Raises NativeError when the program fails (bad parameter,
     unreadable log, scans refused for capacity: exit 3, ...)."""
     merged = dict(params or {})
     if seed is not None:
@@ -62,9 +70,41 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
             args += ["--sensor", sensor]
         if quiet:
             args.append("--quiet")
-        proc = run_native("rs_run", args, timeout=timeout)
+        proc = (run_native("rs_run", args, timeout=timeout) if progress is None
+                else _run_with_progress(args, progress, timeout))
         figures = json.loads(json_path.read_text())
     pgm = Path(map_out) if map_out is not None else None
     return RunResult(map_pgm=pgm, map_yaml=pgm.with_suffix(".yaml") if pgm else None,
                      trajectory=Path(traj_out) if traj_out is not None else None, figures=figures,
                      stdout=proc.stdout, stderr=proc.stderr)
+
+
+def _run_with_progress(args: list[str], progress: ProgressFn, timeout: float | None
+                       ) -> subprocess.CompletedProcess[str]:
+    """rs_run with --progress-fd on a pipe whose `DONE TOTAL` lines a thread hands to progress."""
+    read_fd, write_fd = os.pipe()
+    try:
+        proc = subprocess.Popen([str(binary("rs_run")), *args, "--progress-fd", str(write_fd)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, pass_fds=(write_fd,))
+    finally:
+        os.close(write_fd)  # the child holds its own copy: EOF comes when it exits
+
+    def feed() -> None:
+        with os.fdopen(read_fd, encoding="ascii") as pipe:
+            for line in pipe:
+                done, _, total = line.partition(" ")
+                if total.strip().isdigit() and done.isdigit():
+                    progress(int(done), int(total))
+
+    reader = threading.Thread(target=feed, daemon=True)
+    reader.start()
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
+    reader.join()
+    if proc.returncode != 0:
+        raise NativeError(f"rs_run failed (exit {proc.returncode}): {(err or out or '').strip()}")
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)

@@ -3,24 +3,36 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import InputError
 from ..profiles.keys import ALGORITHMS
 from ..profiles.text import load_parameters, normalise
 from ..slam_runner import RunResult, run_slam
-from ..tum import convert_trajectory
+from ..trajectory import load_trajectory
+from ..tum import planar_to_tum, write_tum
 
 EPILOG = """examples:
   rangeslam run --log intel.log.gz --map-out out/intel.pgm --traj-out out/intel.txt
   rangeslam run --log sim/log.carmen --profile tuned.yaml --map-out out/map.pgm
   rangeslam run --log exp1.dat --format hokuyo --set max_range=4 --map-out out/exp1.pgm
   rangeslam run --log sim/log.carmen --map-out out/map.pgm --tum-out out/traj.tum   # then: evo_traj tum
+  rangeslam run --log bag.carmen --map-out out/map.png --tum-out out/base.tum --tum-frame base_link \
+      --laser-offset 0.12,0,0
 
 LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz) or a Hokuyo rover log. MAP.pgm gets a
-MAP.yaml beside it (ROS map_server). TRAJ has one `stamp x y theta` line per scan;
+MAP.yaml beside it (ROS map_server); a MAP ending in .png is written as a PNG (same grey values).
+TRAJ has one `stamp x y theta` line per scan;
 TUM the same poses as `stamp x y z qx qy qz qw` (z = 0, rotation about z), what evo reads.
+Poses are the laser's (the core tracks the sensor); --tum-frame base_link writes the robot's instead,
+laser pose composed with the inverse of the mounting: --laser-offset X,Y,YAW (the laser in the robot
+frame, metres and radians), by default the mounting a ROBOTLASER1 log records (laser vs robot pose).
+On a terminal a progress bar shows the scans mapped (stderr; never when it is piped or redirected).
 A reading at or beyond the maximum range the log declares is "no return", never a wall
 (`rangeslam log-info LOG` shows what the log declares). Exit status 3: scans were refused because
 a capacity ran out; the message names the key and a value that fits (or use --size-for-log).
@@ -39,9 +51,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--log", required=True, help="CARMEN log (plain or .gz) or Hokuyo rover log")
     p.add_argument("--profile", help="parameter profile (any layout), or a shipped one by name (rangeslam profiles)")
     p.add_argument("--algorithm", choices=sorted(ALGORITHMS), help="front-end (default: the profile's, else graph)")
-    p.add_argument("--map-out", required=True, help="map PGM path (a YAML is written beside it)")
+    p.add_argument("--map-out", required=True,
+                   help="map image path, .pgm or .png (a map_server YAML is written beside it)")
     p.add_argument("--traj-out", help="trajectory output, one `stamp x y theta` line per scan")
     p.add_argument("--tum-out", help="trajectory in TUM format (`stamp x y z qx qy qz qw`, for evo)")
+    p.add_argument("--tum-frame", choices=("laser", "base_link"), default="laser",
+                   help="frame of the --tum-out poses (default laser; base_link uses --laser-offset)")
+    p.add_argument("--laser-offset", metavar="X,Y,YAW",
+                   help="laser pose in the robot frame for --tum-frame base_link (default: the log's)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar, even on a terminal")
     p.add_argument("--seed", type=int, help="seed of the core's PRNG")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one parameter")
     p.add_argument("--format", default="auto", choices=["auto", "carmen", "hokuyo"], help="log format")
@@ -75,9 +93,10 @@ def run(args: argparse.Namespace) -> int:
         Path(args.traj_out).parent.mkdir(parents=True, exist_ok=True)
     if args.tum_out:
         Path(args.tum_out).parent.mkdir(parents=True, exist_ok=True)
+    offset = _laser_offset(args) if args.tum_out and args.tum_frame == "base_link" else None
     with tempfile.TemporaryDirectory(prefix="rangeslam-run-") as tmp:
         traj_out = args.traj_out or (str(Path(tmp) / "traj.txt") if args.tum_out else None)
-        result = _run(args, params, traj_out)
+        result = _run(args, params, traj_out, Path(tmp), offset)
     health = result.figures.get("health", "ok")
     if args.strict and health != "ok":
         print(f"rangeslam run: map health is {health} (--strict)")
@@ -85,12 +104,90 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> RunResult:
+def _laser_offset(args: argparse.Namespace) -> tuple[float, float, float]:
+    """--laser-offset, else the median mounting a ROBOTLASER1 log records; InputError when neither."""
+    if args.laser_offset:
+        parts = args.laser_offset.split(",")
+        try:
+            values = [float(v) for v in parts]
+        except ValueError:
+            values = []
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise InputError(f"--laser-offset expects X,Y,YAW (three numbers), got {args.laser_offset!r}")
+        return values[0], values[1], values[2]
+    from ..carmen import read_carmen
+
+    try:
+        offsets = read_carmen(args.log).sensor_offsets()
+    except InputError as exc:
+        raise InputError(f"--tum-frame base_link: the log gives no laser mounting ({exc}); "
+                         "give --laser-offset X,Y,YAW") from None
+    if len(offsets) == 0:
+        raise InputError("--tum-frame base_link: the log has no scans to take the mounting from; "
+                         "give --laser-offset X,Y,YAW")
+    x, y, yaw = np.median(offsets, axis=0)
+    return float(x), float(y), float(yaw)
+
+
+def to_base_link(poses: np.ndarray, offset: tuple[float, float, float]) -> np.ndarray:
+    """Robot poses from laser poses: laser = base (+) offset, so base = laser (+) offset^-1."""
+    ox, oy, oyaw = offset
+    theta = poses[:, 2] - oyaw
+    c, s = np.cos(theta), np.sin(theta)
+    x = poses[:, 0] - (c * ox - s * oy)
+    y = poses[:, 1] - (s * ox + c * oy)
+    return np.column_stack([x, y, np.arctan2(np.sin(theta), np.cos(theta))])
+
+
+class _ProgressBar:
+    """tqdm over the scans, created on the first report (the total is rs_run's)."""
+
+    def __init__(self) -> None:
+        self.bar = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="scan", desc="mapping", file=sys.stderr, leave=False,
+                            dynamic_ncols=True)
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _write_png(pgm: Path, png: Path) -> None:
+    """The PGM rs_run wrote as a grey PNG, and the YAML beside it naming the PNG."""
+    from PIL import Image
+
+    from ..mapserver import read_pgm, read_yaml, write_yaml
+
+    pixels, _ = read_pgm(pgm)
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8), mode="L").save(png, format="PNG")
+    meta = read_yaml(pgm.with_suffix(".yaml"))
+    write_yaml(png.with_suffix(".yaml"), png.name, meta.resolution, meta.origin, negate=meta.negate,
+               occupied_thresh=meta.occupied_thresh, free_thresh=meta.free_thresh)
+
+
+def _run(args: argparse.Namespace, params: dict, traj_out: str | None, tmp: Path,
+         offset: tuple[float, float, float] | None) -> RunResult:
     algorithm = ALGORITHMS[args.algorithm] if args.algorithm else None
-    result = run_slam(args.log, map_out=args.map_out, traj_out=traj_out, params=params, seed=args.seed,
-                      algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
-                      no_odom=args.no_odom, quiet=False, declared_max_range=args.declared_max_range,
-                      size_for_log=args.size_for_log)
+    png = Path(args.map_out) if args.map_out.lower().endswith(".png") else None
+    map_out = str(tmp / "map.pgm") if png else args.map_out
+    bar = _ProgressBar() if sys.stderr.isatty() and not args.no_progress else None
+    try:
+        result = run_slam(args.log, map_out=map_out, traj_out=traj_out, params=params, seed=args.seed,
+                          algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
+                          no_odom=args.no_odom, quiet=False, declared_max_range=args.declared_max_range,
+                          size_for_log=args.size_for_log, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    if png and Path(map_out).is_file():
+        _write_png(Path(map_out), png)
+        result.map_pgm, result.map_yaml = png, png.with_suffix(".yaml")
     print(result.stdout, end="")
     if result.stderr:
         print(result.stderr, end="")
@@ -100,6 +197,10 @@ def _run(args: argparse.Namespace, params: dict, traj_out: str | None) -> RunRes
     if args.tum_out:
         if not traj_out or not Path(traj_out).is_file():
             raise InputError("the run wrote no trajectory to convert to TUM")
-        n = convert_trajectory(traj_out, args.tum_out)
-        print(f"tum trajectory {args.tum_out} ({n} poses)")
+        traj = load_trajectory(traj_out)
+        poses = to_base_link(traj.poses, offset) if offset is not None else traj.poses
+        write_tum(args.tum_out, planar_to_tum(traj.stamps, poses))
+        frame = (f", base_link, laser offset {offset[0]:.3f} {offset[1]:.3f} {offset[2]:.4f}"
+                 if offset is not None else "")
+        print(f"tum trajectory {args.tum_out} ({len(poses)} poses{frame})")
     return result
