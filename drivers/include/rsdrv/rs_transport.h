@@ -12,11 +12,16 @@
  *   replay://file.cap[?pace=1]                  a capture (docs/formats/capture.md); pace=1 plays at
  *                                               the recorded pace, default as fast as possible
  *   candump://file.log[?pace=1]                 a can-utils `candump -l` log, one frame record a read
+ *   raw://dump.bin[?baud=230400&chunk=256&pace=1]   a plain byte dump of a serial port (`cat
+ *                                               /dev/ttyUSB0 > dump.bin`): a stream, chunk bytes a
+ *                                               read, each stamped when its last byte would arrive
+ *                                               at baud (10 bits a byte, from 0)
  *   loop://[?size=N&drop_ppm=P&flip_ppm=P&fail_after=N&seed=S&us_per_byte=U]
  *                                               in memory: what is written is read back, with faults
  *
  * Reads return one unit (see rs_unit_t) with its arrival time stamp in microseconds: the
- * monotonic clock for live links, the recorded stamp for replays, a virtual clock for loop://.
+ * monotonic clock for live links, the recorded stamp for replays, a virtual clock for loop:// and
+ * raw://.
  * Not thread-safe; one transport is driven by one thread.
  */
 #ifndef RSDRV_RS_TRANSPORT_H

@@ -36,6 +36,7 @@ extern const rs_transport_ops_t rs_usb_ops;
 extern const rs_transport_ops_t rs_can_ops;
 extern const rs_transport_ops_t rs_replay_ops;
 extern const rs_transport_ops_t rs_candump_ops;
+extern const rs_transport_ops_t rs_raw_ops;
 
 /* Sets any baud rate with termios2/BOTHER (serial_baud.c; asm/termbits.h clashes with
  * termios.h, hence its own file). Returns 0 or RS_ERR_IO with errno set. */

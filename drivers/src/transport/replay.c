@@ -1,5 +1,6 @@
-/* replay:// (our capture format) and candump:// (can-utils logs): recorded traffic played back
- * as fast as possible or, with ?pace=1, at the recorded pace. */
+/* replay:// (our capture format), candump:// (can-utils logs) and raw:// (a plain byte dump of a
+ * serial port): recorded traffic played back as fast as possible or, with ?pace=1, at the recorded
+ * (for raw://, the synthesised) pace. */
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -26,6 +27,10 @@ typedef struct replay_ctx {
     rs_capture_record_t peek;
     uint64_t lines_bad;         /* candump lines that did not parse */
     uint8_t *record_buf;
+    /* raw:// */
+    uint32_t raw_chunk;         /* bytes per read */
+    uint32_t raw_baud;          /* line rate the stamps are synthesised at */
+    uint64_t raw_bytes;         /* bytes delivered so far */
 } replay_ctx_t;
 
 static void pace_to(replay_ctx_t *c, uint64_t stamp_us)
@@ -192,4 +197,44 @@ static rs_status_t candump_read(rs_transport_t *t, uint8_t *buf, size_t cap, int
 
 const rs_transport_ops_t rs_candump_ops = {
     .scheme = "candump", .open = candump_open, .read = candump_read, .write = replay_write, .close = replay_close,
+};
+
+/* ---- raw:// ---- */
+/* A dump has no arrival times: each chunk of ?chunk= bytes (default 256) is stamped with the time its
+ * last byte arrives on a ?baud= line (default 230400, the LD06's; 8N1 is 10 bits a byte), counted
+ * from 0. The same bytes in a capture with these chunks and stamps decode to the same scans. */
+static rs_status_t raw_open(rs_transport_t *t, const rs_url_t *url)
+{
+    replay_ctx_t *c = NULL;
+    uint32_t chunk, baud;
+    RS_VERIFY(rs_url_param_u32(url, "chunk", 256, &chunk) == RS_OK, RS_ERR_PARSE);
+    RS_VERIFY(rs_url_param_u32(url, "baud", 230400, &baud) == RS_OK, RS_ERR_PARSE);
+    RS_VERIFY(chunk > 0 && chunk <= sizeof c->chunk && baud > 0, RS_ERR_INVALID_ARG);
+    rs_status_t st = open_file(t, url, &c);
+    t->unit = RS_UNIT_STREAM;
+    if (st != RS_OK) {
+        return st;
+    }
+    c->raw_chunk = chunk;
+    c->raw_baud = baud;
+    return RS_OK;
+}
+
+static rs_status_t raw_read(rs_transport_t *t, uint8_t *buf, size_t cap, int32_t timeout_ms, uint64_t *stamp_us)
+{
+    (void)timeout_ms;
+    replay_ctx_t *c = t->ctx;
+    size_t want = cap < c->raw_chunk ? cap : c->raw_chunk;
+    size_t n = fread(buf, 1, want, c->f);
+    if (n == 0) {
+        return ferror(c->f) ? RS_ERR_IO : 0;
+    }
+    c->raw_bytes += n;
+    *stamp_us = c->raw_bytes * 10000000ull / c->raw_baud;
+    pace_to(c, *stamp_us);
+    return (rs_status_t)n;
+}
+
+const rs_transport_ops_t rs_raw_ops = {
+    .scheme = "raw", .open = raw_open, .read = raw_read, .write = replay_write, .close = replay_close,
 };

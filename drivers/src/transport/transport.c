@@ -52,7 +52,8 @@ static const rs_transport_ops_t host_loop_ops = {
 };
 
 const rs_transport_ops_t *const rs_transports[] = {
-    &rs_serial_ops, &rs_usb_ops, &rs_can_ops, &rs_replay_ops, &rs_candump_ops, &host_loop_ops, NULL,
+    &rs_serial_ops, &rs_usb_ops, &rs_can_ops, &rs_replay_ops, &rs_candump_ops, &rs_raw_ops, &host_loop_ops,
+    NULL,
 };
 
 rs_status_t rs_transport_open(rs_transport_t *t, const char *url)

@@ -2,8 +2,8 @@
  *
  *   rs_decode --sensor NAME [--out LOG] [--max-range M] [--json] [--digest] INPUT
  *
- * INPUT: a capture (replay), a `candump -l` log (recognised by its first character '('), or any
- * transport URL. LOG gets one CARMEN ROBOTLASER1 line per scan. --json prints the parser's
+ * INPUT: a capture (replay://, recognised by its magic), a `candump -l` log (its first character
+ * '('), a plain byte dump of a serial port (raw://, anything else), or any transport URL. LOG gets one CARMEN ROBOTLASER1 line per scan. --json prints the parser's
  * counters on stdout; --digest adds an FNV-1a hash of every scan's bits (equal digests = bit-
  * identical decodes). */
 #include <math.h>
@@ -74,9 +74,12 @@ int main(int argc, char **argv)
             fprintf(stderr, "rs_decode: cannot read %s\n", input);
             return 1;
         }
-        int c = fgetc(probe);
+        char head[8] = {0};
+        size_t got = fread(head, 1, sizeof head, probe);
         fclose(probe);
-        snprintf(url, sizeof url, "%s://%s", c == '(' ? "candump" : "replay", input);
+        /* the capture magic, a candump line, else a plain dump of a serial port */
+        const char *scheme = got >= 5 && !memcmp(head, "RSCAP", 5) ? "replay" : (got && head[0] == '(' ? "candump" : "raw");
+        snprintf(url, sizeof url, "%s://%s", scheme, input);
     }
     rs_transport_t t;
     rs_status_t st = rs_transport_open(&t, url);

@@ -8,7 +8,8 @@
  *   rs_run --list-keys
  *
  * LOG is a CARMEN or Hokuyo log (rshost/log_reader.h) or a capture (.cap), which is read through
- * the sensor's driver parser exactly as rangeslamd reads it (rshost/capture_source.h).
+ * the sensor's driver parser exactly as rangeslamd reads it (rshost/capture_source.h), or a plain
+ * byte dump of a serial port given as raw://FILE.
  *
  * Exit status: 0; 1 an error (unreadable log, unwritable output); 2 bad arguments; 3 scans were
  * refused because a capacity ran out (the message names the key, its value and what would fit).

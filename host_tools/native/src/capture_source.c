@@ -104,13 +104,19 @@ static void keep_scan(void *ctx, const rs_scan_t *scan)
     s->count++;
 }
 
+/* A raw://FILE URL: a plain byte dump, read through the raw transport (rs_transport.h). */
+static int is_raw(const char *path)
+{
+    return strncmp(path, "raw://", 6) == 0;
+}
+
 /* Runs the replay of path through sensor d; with limit > 0 stops after that many records.
  * FILLS *stats with the parser's counters. */
 static rs_status_t decode(rs_scan_source_t *s, const char *path, const rs_sensor_desc_t *d, uint32_t limit,
                           rs_parser_stats_t *stats)
 {
     char url[1100];
-    int len = snprintf(url, sizeof url, "replay://%s", path);
+    int len = snprintf(url, sizeof url, "%s%s", is_raw(path) ? "" : "replay://", path);
     RS_VERIFY(len > 0 && (size_t)len < sizeof url, RS_ERR_INVALID_ARG);
     rs_transport_t t;
     rs_status_t st = rs_transport_open(&t, url);
@@ -253,7 +259,7 @@ rs_status_t rs_scan_source_open(rs_scan_source_t **src, const char *path, const 
     rs_scan_source_t *s = calloc(1, sizeof *s);
     RS_VERIFY(s != NULL, RS_ERR_NO_MEMORY);
     rs_status_t st;
-    if (!rs_capture_probe(path)) {
+    if (!is_raw(path) && !rs_capture_probe(path)) {
         st = rs_log_open(&s->log, path, opts, err);
         if (st != RS_OK) {
             free(s);

@@ -7,7 +7,8 @@
  * `rs_run --log X.cap` maps exactly the rs_scan_t that rangeslamd maps from `replay://X.cap`:
  * the parser's per-beam angles, its amplitudes (raw counts, as floats) and its max_range_m (0: the
  * protocols encode no return as 0), with the record stamps. Any other file goes to the log reader
- * (rshost/log_reader.h) unchanged.
+ * (rshost/log_reader.h) unchanged. A path `raw://FILE[?baud=..]` is a plain byte dump of a serial
+ * port, read like a capture through the raw transport (its stamps synthesised, rs_transport.h).
  *
  * For a capture: no odometry (has_odom 0), sensor_offset identity, line_number the 1-based
  * index of the record that completed the scan, stamps as the parser gives them (never

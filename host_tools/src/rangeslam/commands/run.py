@@ -25,7 +25,8 @@ EPILOG = """examples:
   rangeslam run --log bag.carmen --map-out out/map.png --tum-out out/base.tum --tum-frame base_link \
       --laser-offset 0.12,0,0
 
-LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz) or a Hokuyo rover log. MAP.pgm gets a
+LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz), a Hokuyo rover log, a capture (.cap) or
+raw://DUMP, a serial sensor's bare bytes (the sensor is detected; docs/formats/capture.md). MAP.pgm gets a
 MAP.yaml beside it (ROS map_server); a MAP ending in .png is written as a PNG (same grey values).
 TRAJ has one `stamp x y theta` line per scan;
 TUM the same poses as `stamp x y z qx qy qz qw` (z = 0, rotation about z), what evo reads.
@@ -48,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run SLAM on a log, write the map and trajectory",
                        description="Run the rangeslam core on a recorded log.", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--log", required=True, help="CARMEN log (plain or .gz) or Hokuyo rover log")
+    p.add_argument("--log", required=True, help="CARMEN log (plain or .gz), Hokuyo rover log, capture, or raw://DUMP")
     p.add_argument("--profile", help="parameter profile (any layout), or a shipped one by name (rangeslam profiles)")
     p.add_argument("--algorithm", choices=sorted(ALGORITHMS), help="front-end (default: the profile's, else graph)")
     p.add_argument("--map-out", required=True,
@@ -77,8 +78,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not Path(args.log).is_file():
-        raise InputError(f"log {args.log} does not exist")
+    # raw://FILE[?baud=..]: a serial port's bare bytes (docs/formats/capture.md)
+    log_file = args.log[len("raw://"):].split("?", 1)[0] if args.log.startswith("raw://") else args.log
+    if not Path(log_file).is_file():
+        raise InputError(f"log {log_file} does not exist")
     params = load_parameters(args.profile) if args.profile else {}
     for item in args.set:
         key, sep, value = item.partition("=")
