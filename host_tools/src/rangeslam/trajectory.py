@@ -225,3 +225,13 @@ def evaluate(est: np.ndarray, ref: np.ndarray, spacings_m: tuple[float, ...] = (
     for d in spacings_m:
         out["relations"][f"{d:g}m"] = relation_errors(e, r, relation_pairs(r, d))
     return out
+
+
+def to_base_link(poses: np.ndarray, offset: tuple[float, float, float]) -> np.ndarray:
+    """Robot poses from laser poses: laser = base (+) offset, so base = laser (+) offset^-1."""
+    ox, oy, oyaw = offset
+    theta = poses[:, 2] - oyaw
+    c, s = np.cos(theta), np.sin(theta)
+    x = poses[:, 0] - (c * ox - s * oy)
+    y = poses[:, 1] - (s * ox + c * oy)
+    return np.column_stack([x, y, np.arctan2(np.sin(theta), np.cos(theta))])

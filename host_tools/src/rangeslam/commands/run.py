@@ -14,7 +14,7 @@ from ..errors import InputError
 from ..profiles.keys import ALGORITHMS
 from ..profiles.text import load_parameters, normalise
 from ..slam_runner import RunResult, run_slam
-from ..trajectory import load_trajectory
+from ..trajectory import load_trajectory, to_base_link
 from ..tum import planar_to_tum, write_tum
 
 EPILOG = """examples:
@@ -130,16 +130,6 @@ def _laser_offset(args: argparse.Namespace) -> tuple[float, float, float]:
                          "give --laser-offset X,Y,YAW")
     x, y, yaw = np.median(offsets, axis=0)
     return float(x), float(y), float(yaw)
-
-
-def to_base_link(poses: np.ndarray, offset: tuple[float, float, float]) -> np.ndarray:
-    """Robot poses from laser poses: laser = base (+) offset, so base = laser (+) offset^-1."""
-    ox, oy, oyaw = offset
-    theta = poses[:, 2] - oyaw
-    c, s = np.cos(theta), np.sin(theta)
-    x = poses[:, 0] - (c * ox - s * oy)
-    y = poses[:, 1] - (s * ox + c * oy)
-    return np.column_stack([x, y, np.arctan2(np.sin(theta), np.cos(theta))])
 
 
 class _ProgressBar:
