@@ -15,7 +15,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 from urllib.parse import unquote, urlparse
 
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -192,3 +192,87 @@ def check_page(page: Path, width: int = 1200, height: int = 1600, timeout_s: flo
                 proc.kill()
                 proc.wait()
     return report
+
+
+class Session:
+    """One headless Chromium page kept open, for pages that change after they load (a live view):
+    navigate, then evaluate expressions and take screenshots as often as needed."""
+
+    def __init__(self, width: int = 1280, height: int = 800, timeout_s: float = 30.0) -> None:
+        exe = chromium()
+        if exe is None:
+            raise FileNotFoundError("chromium is not installed")
+        self.width, self.height = width, height
+        self._profile = tempfile.TemporaryDirectory(prefix="rs-chromium-")
+        cmd_r, cmd_w = (_high_fd(f) for f in os.pipe())
+        res_r, res_w = (_high_fd(f) for f in os.pipe())
+
+        def child_fds() -> None:
+            os.dup2(cmd_r, 3)
+            os.dup2(res_w, 4)
+
+        self.proc = subprocess.Popen([exe, *FLAGS, f"--user-data-dir={self._profile.name}",
+                                      f"--window-size={width},{height}", "--remote-debugging-pipe", "about:blank"],
+                                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                     preexec_fn=child_fds, pass_fds=(3, 4))  # noqa: PLW1509 - fds 3 and 4 are fixed by chromium
+        os.close(cmd_r)
+        os.close(res_w)
+        self._fds = (cmd_w, res_r)
+        self.pipe = _Pipe(cmd_w, res_r, timeout_s)
+        target = self.pipe.call("Target.createTarget", {"url": "about:blank"})["targetId"]
+        self.sid = self.pipe.call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
+        for domain in ("Page", "Runtime"):
+            self.pipe.call(f"{domain}.enable", session=self.sid)
+        self.pipe.call("Emulation.setDeviceMetricsOverride",
+                       {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False}, self.sid)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def navigate(self, url: str) -> None:
+        nav = self.pipe.call("Page.navigate", {"url": url}, self.sid)
+        if nav.get("errorText"):
+            raise RuntimeError(f"navigation to {url} failed: {nav['errorText']}")
+        self.pipe.wait_event("Page.loadEventFired", self.sid)
+
+    def evaluate(self, expression: str) -> Any:
+        res = self.pipe.call("Runtime.evaluate", {"expression": expression, "returnByValue": True,
+                                                  "awaitPromise": True}, self.sid)
+        if "exceptionDetails" in res:
+            raise RuntimeError(f"script error: {res['exceptionDetails'].get('text')}")
+        return res["result"].get("value")
+
+    def script_errors(self) -> list[str]:
+        """Uncaught exceptions and console errors seen so far."""
+        out = []
+        for ev in self.pipe.events:
+            m, p = ev.get("method"), ev.get("params", {})
+            if ev.get("sessionId") != self.sid:
+                continue
+            if m == "Runtime.exceptionThrown":
+                d = p["exceptionDetails"]
+                out.append(f"script error: {d.get('exception', {}).get('description', d.get('text'))}")
+            elif m == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
+                out.append("console error: " + " ".join(str(a.get("value", a.get("description")))
+                                                        for a in p.get("args", [])))
+        return out
+
+    def screenshot(self) -> bytes:
+        return base64.b64decode(self.pipe.call("Page.captureScreenshot", {"format": "png"}, self.sid)["data"])
+
+    def close(self) -> None:
+        try:
+            self.pipe.send("Browser.close")
+        except OSError:
+            pass
+        for fd in self._fds:
+            os.close(fd)
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self._profile.cleanup()

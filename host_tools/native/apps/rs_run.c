@@ -5,6 +5,7 @@
  *   rs_run --log LOG [--set KEY=VALUE]... --map-out MAP.pgm [--traj-out TRAJ.txt] [--json FILE]
  *          [--format auto|carmen|hokuyo] [--resolution M] [--repeat N] [--no-odom] [--quiet]
  *          [--declared-max-range M] [--size-for-log] [--sensor NAME] [--progress-fd FD]
+ *          [--live-dir DIR [--live-period S]] [--pace F]
  *   rs_run --list-keys
  *
  * LOG is a CARMEN or Hokuyo log (rshost/log_reader.h) or a capture (.cap), which is read through
@@ -47,6 +48,9 @@ typedef struct options {
     uint32_t size_for_log;
     float declared_max_range_m;
     int progress_fd; /* -1: none */
+    const char *live_dir; /* snapshots for a live view; NULL: none */
+    double live_period_s;
+    double pace;          /* 0: as fast as possible; F: F times the log's own speed */
 } options_t;
 
 static void usage(FILE *f)
@@ -59,6 +63,9 @@ static void usage(FILE *f)
             "  --size-for-log          size capacity.* from a pre-pass over the log, then map with them\n"
             "  --sensor NAME           driver parser of a capture LOG (default: the one that decodes it)\n"
             "  --progress-fd FD        write `DONE TOTAL` scan counts to FD while mapping (a progress bar's feed)\n"
+            "  --live-dir DIR          every --live-period S (default 0.5) while mapping, and once at the end,\n"
+            "                          write DIR/map.pgm and DIR/state.json (counters, nodes, loop closures)\n"
+            "  --pace F                map at F times the log's own speed (default 0: as fast as possible)\n"
             "exit status: 0 ok, 1 error, 2 bad arguments, 3 scans refused for capacity\n"
             "       rs_run --list-keys      print the parameter schema (id name type min max default doc)\n");
 }
@@ -187,6 +194,106 @@ static int load_log(const options_t *o, uint32_t max_beams, loaded_scan_t **out,
     return 0;
 }
 
+/* What a run reports while it maps (only the first of --repeat runs): a progress bar's counts and
+ * a live view's snapshots. */
+typedef struct run_feed {
+    int progress_fd;      /* -1: none */
+    const char *live_dir; /* NULL: none */
+    double live_period_s;
+    double pace;
+    float resolution_m;
+    uint32_t live_seq;
+    double last_progress_s, last_live_s;
+} run_feed_t;
+
+static const char *health_name(uint32_t h);
+
+/* Writes path.tmp and renames it: a reader never sees half a file. */
+static FILE *open_tmp(char *tmp, size_t cap, const char *dir, const char *name)
+{
+    if ((size_t)snprintf(tmp, cap, "%s/%s.tmp", dir, name) >= cap) return NULL;
+    return fopen(tmp, "wb");
+}
+
+static void commit_tmp(const char *tmp)
+{
+    char final[4096];
+    size_t n = strlen(tmp) - 4; /* drop ".tmp" */
+    memcpy(final, tmp, n);
+    final[n] = '\0';
+    rename(tmp, final);
+}
+
+/* One live snapshot: DIR/map.pgm (the map so far, as --map-out writes it) and DIR/state.json.
+ * Failures are skipped: a live view must not stop the run. */
+static void write_live(run_feed_t *feed, const rs_slam_t *slam, uint32_t done, uint32_t total, int finished)
+{
+    rs_slam_stats_t s;
+    rs_slam_get_stats(slam, &s);
+    rs_map_raster_t r;
+    memset(&r, 0, sizeof r);
+    int have_map = rs_slam_map_bounds(slam, feed->resolution_m, RS_MAP_MARGIN_CELLS, &r) == RS_OK;
+    char tmp[4096];
+    if (have_map) {
+        r.cells = malloc((size_t)r.width * r.height);
+        r.scratch = malloc(sizeof(int16_t) * (size_t)r.width * r.height);
+        FILE *f = r.cells && r.scratch ? open_tmp(tmp, sizeof tmp, feed->live_dir, "map.pgm") : NULL;
+        if (f != NULL) {
+            rs_slam_render_map(slam, &r);
+            fprintf(f, "P5\n# rangeslam live map\n%u %u\n255\n", r.width, r.height);
+            fwrite(r.cells, 1, (size_t)r.width * r.height, f);
+            fclose(f);
+            commit_tmp(tmp);
+        } else {
+            have_map = 0;
+        }
+        free(r.cells);
+        free(r.scratch);
+    }
+    FILE *f = open_tmp(tmp, sizeof tmp, feed->live_dir, "state.json");
+    if (f == NULL) return;
+    fprintf(f, "{\"seq\": %u, \"done\": %u, \"total\": %u, \"finished\": %s, \"nodes\": %u, \"submaps\": %u, "
+               "\"loop_closures\": %u, \"optimizations\": %u, \"scans_rejected\": %llu, \"health\": \"%s\", "
+               "\"low_score_nodes\": %u, \"scored_nodes\": %u, \"odom_disagreements\": %u, \"odom_steps\": %u, "
+               "\"loop_closures_strained\": %u",
+            ++feed->live_seq, done, total, finished ? "true" : "false", s.nodes, s.submaps, s.loop_closures,
+            s.optimizations, (unsigned long long)s.scans_rejected, health_name(s.health), s.low_score_nodes,
+            s.scored_nodes, s.odom_disagreements, s.odom_steps, s.loop_closures_strained);
+    if (have_map) {
+        fprintf(f, ", \"map\": {\"width\": %u, \"height\": %u, \"resolution\": %.6f, \"origin\": [%.6f, %.6f]}",
+                r.width, r.height, (double)feed->resolution_m, r.origin_x_m, r.origin_y_m);
+    }
+    fprintf(f, ", \"trajectory\": [");
+    uint32_t nn = rs_slam_num_nodes(slam);
+    for (uint32_t i = 0; i < nn; ++i) {
+        rs_pose2_t p;
+        if (rs_slam_node(slam, i, NULL, &p) == RS_OK)
+            fprintf(f, "%s[%.4f, %.4f, %.4f]", i ? ", " : "", p.x_m, p.y_m, p.yaw_rad);
+    }
+    fprintf(f, "], \"loops\": [");
+    uint32_t nl = rs_slam_num_loop_closures(slam);
+    for (uint32_t i = 0; i < nl; ++i) {
+        rs_loop_closure_t lc;
+        if (rs_slam_loop_closure(slam, i, &lc) == RS_OK)
+            fprintf(f, "%s[%u, %u, %u]", i ? ", " : "", lc.from_node, lc.to_node, lc.active);
+    }
+    fprintf(f, "]}\n");
+    fclose(f);
+    commit_tmp(tmp);
+}
+
+/* Sleeps until scan i is due at the feed's pace (its stamp after the first, divided by pace). */
+static void pace_scan(const run_feed_t *feed, double t0, uint64_t first_us, uint64_t stamp_us)
+{
+    if (feed == NULL || feed->pace <= 0.0 || stamp_us < first_us) return;
+    double due = t0 + (double)(stamp_us - first_us) * 1e-6 / feed->pace;
+    double wait = due - now_s();
+    if (wait > 0.0) {
+        struct timespec ts = {(time_t)wait, (long)((wait - floor(wait)) * 1e9)};
+        nanosleep(&ts, NULL);
+    }
+}
+
 typedef struct run_output {
     rs_slam_stats_t stats;
     double seconds;
@@ -197,7 +304,7 @@ typedef struct run_output {
 
 static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loaded_scan_t *scans, uint32_t n,
                     rs_scan_result_t *results, rs_status_t *status, rs_slam_t **out_slam, run_output_t *ro,
-                    int progress_fd)
+                    run_feed_t *feed)
 {
     rs_slam_t *slam = NULL;
     rs_status_t st = rs_slam_init(&slam, cfg, arena, bytes);
@@ -206,11 +313,19 @@ static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loa
         return -1;
     }
     memset(ro, 0, sizeof *ro);
-    double t0 = now_s(), last_progress_s = 0.0;
-    progress(progress_fd, 0, n, &last_progress_s);
+    double t0 = now_s();
+    int progress_fd = feed ? feed->progress_fd : -1;
+    if (feed) progress(progress_fd, 0, n, &feed->last_progress_s);
     for (uint32_t i = 0; i < n; ++i) {
+        pace_scan(feed, t0, scans[0].scan.stamp_us, scans[i].scan.stamp_us);
         status[i] = rs_slam_add_scan(slam, &scans[i].scan, scans[i].has_odom ? &scans[i].odom : NULL, &results[i]);
-        progress(progress_fd, i + 1, n, &last_progress_s);
+        if (feed) {
+            progress(progress_fd, i + 1, n, &feed->last_progress_s);
+            if (feed->live_dir && now_s() - feed->last_live_s >= feed->live_period_s) {
+                write_live(feed, slam, i + 1, n, 0);
+                feed->last_live_s = now_s();
+            }
+        }
         if (status[i] < 0) {
             if (ro->errors++ == 0) {
                 ro->first_error = status[i];
@@ -220,6 +335,7 @@ static int run_once(const rs_config_t *cfg, void *arena, size_t bytes, const loa
     }
     st = rs_slam_finish(slam);
     ro->seconds = now_s() - t0;
+    if (feed && feed->live_dir) write_live(feed, slam, n, n, 1); /* after the final optimisation: the report's figures */
     if (st != RS_OK) {
         fprintf(stderr, "rs_run: final optimisation failed: %s\n", rs_strerror(st));
     }
@@ -282,7 +398,7 @@ static int size_for_log(rs_config_t *cfg, const loaded_scan_t *scans, uint32_t n
     rs_slam_t *slam = NULL;
     run_output_t ro;
     int rc = -1;
-    if (arena && results && status && run_once(&big, arena, bytes, scans, n, results, status, &slam, &ro, -1) == 0) {
+    if (arena && results && status && run_once(&big, arena, bytes, scans, n, results, status, &slam, &ro, NULL) == 0) {
         if (ro.stats.capacity_errors == 0) {
             cfg->max_nodes = clamp_key("capacity.max_nodes", 1.1 * (double)ro.stats.nodes + 16.0);
             if (cfg->algorithm == RS_ALGORITHM_GRAPH) {
@@ -473,6 +589,7 @@ int main(int argc, char **argv)
     memset(&o, 0, sizeof o);
     o.repeat = 1;
     o.progress_fd = -1;
+    o.live_period_s = 0.5;
     rs_config_t cfg;
     rs_config_default(&cfg);
     for (int i = 1; i < argc; ++i) {
@@ -498,6 +615,17 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--json")) o.json_out = v;
         else if (!strcmp(a, "--resolution")) o.resolution_m = strtof(v, NULL);
         else if (!strcmp(a, "--repeat")) o.repeat = (uint32_t)strtoul(v, NULL, 10);
+        else if (!strcmp(a, "--live-dir")) o.live_dir = v;
+        else if (!strcmp(a, "--live-period") || !strcmp(a, "--pace")) {
+            char *end = NULL;
+            double x = strtod(v, &end);
+            if (end == v || *end != '\0' || !isfinite(x) || x < 0.0 || (x == 0.0 && a[2] == 'l')) {
+                fprintf(stderr, "rs_run: %s expects a %s number, got '%s'\n", a, a[2] == 'l' ? "positive" : "non-negative", v);
+                return 2;
+            }
+            if (a[2] == 'l') o.live_period_s = x;
+            else o.pace = x;
+        }
         else if (!strcmp(a, "--progress-fd")) {
             char *end = NULL;
             long fd = strtol(v, &end, 10);
@@ -561,9 +689,11 @@ int main(int argc, char **argv)
     }
     rs_slam_t *slam = NULL;
     run_output_t ro;
+    run_feed_t feed = {.progress_fd = o.progress_fd, .live_dir = o.live_dir, .live_period_s = o.live_period_s,
+                       .pace = o.pace, .resolution_m = o.resolution_m};
     for (uint32_t r = 0; r < o.repeat; ++r) {
-        /* only the first repeat feeds the bar: the others time the same work */
-        if (run_once(&cfg, arena, bytes, scans, n, results, status, &slam, &ro, r == 0 ? o.progress_fd : -1) != 0)
+        /* only the first repeat feeds the bar and the live view: the others time the same work */
+        if (run_once(&cfg, arena, bytes, scans, n, results, status, &slam, &ro, r == 0 ? &feed : NULL) != 0)
             return 1;
         times[r] = ro.seconds;
     }

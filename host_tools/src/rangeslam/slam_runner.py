@@ -37,12 +37,14 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
              resolution: float | None = None, no_odom: bool = False, quiet: bool = True,
              timeout: float | None = None, declared_max_range: float | None = None,
              size_for_log: bool = False, sensor: str | None = None,
-             progress: ProgressFn | None = None) -> RunResult:
+             progress: ProgressFn | None = None, live_dir: str | Path | None = None,
+             pace: float | None = None) -> RunResult:
     """Runs the core once (or `repeat` times for timing) and returns its figures.
 
     declared_max_range overrides the maximum range the log declares (-1: none); size_for_log sizes
     the capacities from a pre-pass; sensor names the driver parser of a capture log (default: the one
-    that decodes it); progress, when given, is fed the scan count as the core maps. Raises NativeError when the program fails (bad parameter,
+    that decodes it); progress, when given, is fed the scan count as the core maps; live_dir gets
+    rs_run's live snapshots (rangeslam.live); pace maps at that many times the log's speed. Raises NativeError when the program fails (bad parameter,
     unreadable log, scans refused for capacity: exit 3, ...)."""
     merged = dict(params or {})
     if seed is not None:
@@ -68,6 +70,10 @@ def run_slam(log: str | Path, *, map_out: str | Path | None = None, traj_out: st
             args.append("--size-for-log")
         if sensor is not None:
             args += ["--sensor", sensor]
+        if live_dir is not None:
+            args += ["--live-dir", str(live_dir)]
+        if pace:
+            args += ["--pace", repr(float(pace))]
         if quiet:
             args.append("--quiet")
         proc = (run_native("rs_run", args, timeout=timeout) if progress is None

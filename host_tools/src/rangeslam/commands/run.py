@@ -6,11 +6,13 @@ import argparse
 import math
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..live import LiveView
 from ..profiles.keys import ALGORITHMS
 from ..profiles.text import load_parameters, normalise
 from ..slam_runner import RunResult, run_slam
@@ -34,6 +36,11 @@ Poses are the laser's (the core tracks the sensor); --tum-frame base_link writes
 laser pose composed with the inverse of the mounting: --laser-offset X,Y,YAW (the laser in the robot
 frame, metres and radians), by default the mounting a ROBOTLASER1 log records (laser vs robot pose).
 On a terminal a progress bar shows the scans mapped (stderr; never when it is piped or redirected).
+--live [PORT] serves a page on http://127.0.0.1:PORT/ (default 8765; 0: any free port) that shows the
+map, the trajectory, the loop closures and the health counters as they grow, updated twice a
+second; after the run it keeps serving the final state until Ctrl-C (or for --live-hold S).
+--pace F maps at F times the log's own speed (1: as recorded), to watch a short log grow.
+  rangeslam run --log sim/log.carmen --map-out out/map.pgm --live --pace 2
 A reading at or beyond the maximum range the log declares is "no return", never a wall
 (`rangeslam log-info LOG` shows what the log declares). Exit status 3: scans were refused because
 a capacity ran out; the message names the key and a value that fits (or use --size-for-log).
@@ -61,6 +68,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--laser-offset", metavar="X,Y,YAW",
                    help="laser pose in the robot frame for --tum-frame base_link (default: the log's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar, even on a terminal")
+    p.add_argument("--live", type=int, nargs="?", const=8765, metavar="PORT",
+                   help="serve a live view of the run on http://127.0.0.1:PORT/ (default 8765; 0: any free port)")
+    p.add_argument("--live-hold", type=float, metavar="S",
+                   help="with --live: seconds to keep serving after the run (default: until Ctrl-C)")
+    p.add_argument("--pace", type=float, metavar="F",
+                   help="map at F times the log's own speed (default: as fast as possible)")
     p.add_argument("--seed", type=int, help="seed of the core's PRNG")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one parameter")
     p.add_argument("--format", default="auto", choices=["auto", "carmen", "hokuyo"], help="log format")
@@ -82,6 +95,10 @@ def run(args: argparse.Namespace) -> int:
     log_file = args.log[len("raw://"):].split("?", 1)[0] if args.log.startswith("raw://") else args.log
     if not Path(log_file).is_file():
         raise InputError(f"log {log_file} does not exist")
+    if args.pace is not None and not (args.pace >= 0.0):
+        raise InputError(f"--pace must be 0 (as fast as possible) or a positive speed factor, got {args.pace}")
+    if args.live is not None and not (0 <= args.live <= 65535):
+        raise InputError(f"--live: {args.live} is not a TCP port (0: any free one)")
     params = load_parameters(args.profile) if args.profile else {}
     for item in args.set:
         key, sep, value = item.partition("=")
@@ -170,11 +187,21 @@ def _run(args: argparse.Namespace, params: dict, traj_out: str | None, tmp: Path
     png = Path(args.map_out) if args.map_out.lower().endswith(".png") else None
     map_out = str(tmp / "map.pgm") if png else args.map_out
     bar = _ProgressBar() if sys.stderr.isatty() and not args.no_progress else None
+    live = None
+    if args.live is not None:
+        (tmp / "live").mkdir()
+        live = LiveView(tmp / "live", args.live)
+        print(f"live view      {live.url}", flush=True)
     try:
         result = run_slam(args.log, map_out=map_out, traj_out=traj_out, params=params, seed=args.seed,
                           algorithm=algorithm, fmt=args.format, repeat=args.repeat, resolution=args.resolution,
                           no_odom=args.no_odom, quiet=False, declared_max_range=args.declared_max_range,
-                          size_for_log=args.size_for_log, progress=bar)
+                          size_for_log=args.size_for_log, progress=bar,
+                          live_dir=tmp / "live" if live else None, pace=args.pace)
+    except BaseException:
+        if live is not None:
+            live.close()
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -196,4 +223,21 @@ def _run(args: argparse.Namespace, params: dict, traj_out: str | None, tmp: Path
         frame = (f", base_link, laser offset {offset[0]:.3f} {offset[1]:.3f} {offset[2]:.4f}"
                  if offset is not None else "")
         print(f"tum trajectory {args.tum_out} ({len(poses)} poses{frame})")
+    if live is not None:
+        _hold(live, args.live_hold)
     return result
+
+
+def _hold(live: LiveView, hold_s: float | None) -> None:
+    """Keeps the final state on the live page for hold_s seconds, or until Ctrl-C."""
+    print(f"live view      {live.url} shows the final state "
+          + (f"for {hold_s:g} s" if hold_s is not None else "until Ctrl-C"), flush=True)
+    try:
+        if hold_s is None:
+            while True:
+                time.sleep(3600)
+        time.sleep(max(0.0, hold_s))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        live.close()
