@@ -24,8 +24,9 @@ EPILOG = """examples:
   rangeslam run --log sim/log.carmen --profile tuned.yaml --map-out out/map.pgm
   rangeslam run --log exp1.dat --format hokuyo --set max_range=4 --map-out out/exp1.pgm
   rangeslam run --log sim/log.carmen --map-out out/map.pgm --tum-out out/traj.tum   # then: evo_traj tum
-  rangeslam run --log bag.carmen --map-out out/map.png --tum-out out/base.tum --tum-frame base_link \
+  rangeslam run --log bag.carmen --map-out out/map.png --tum-out out/base.tum --tum-frame base_link \\
       --laser-offset 0.12,0,0
+  rangeslam run --log sim/log.carmen --map-out out/map.pgm --live --pace 2   # watch it: http://127.0.0.1:8765/
 
 LOG is CARMEN (FLASER, ROBOTLASER1, ODOM; plain or .gz), a Hokuyo rover log, a capture (.cap) or
 raw://DUMP, a serial sensor's bare bytes (the sensor is detected; docs/formats/capture.md). MAP.pgm gets a
@@ -39,8 +40,8 @@ On a terminal a progress bar shows the scans mapped (stderr; never when it is pi
 --live [PORT] serves a page on http://127.0.0.1:PORT/ (default 8765; 0: any free port) that shows the
 map, the trajectory, the loop closures and the health counters as they grow, updated twice a
 second; after the run it keeps serving the final state until Ctrl-C (or for --live-hold S).
---pace F maps at F times the log's own speed (1: as recorded), to watch a short log grow.
-  rangeslam run --log sim/log.carmen --map-out out/map.pgm --live --pace 2
+--pace F maps at F times the log's own speed (1: as recorded), to watch a short log grow
+(docs/live-view.md).
 A reading at or beyond the maximum range the log declares is "no return", never a wall
 (`rangeslam log-info LOG` shows what the log declares). Exit status 3: scans were refused because
 a capacity ran out; the message names the key and a value that fits (or use --size-for-log).
@@ -48,7 +49,7 @@ Every run prints a health verdict (ok, suspect, broken) from its own evidence: l
 optimised graph strains, low-score local matches, matching that disagrees with odometry beyond its
 noise model (thresholds: the health.* keys, docs/core.md). With --strict the exit status is 4 when
 the verdict is not ok.
-`rs_run --list-keys` (in build/bin) lists every parameter with its bounds and default.
+`rs_run --list-keys` lists every parameter with its bounds and default (`rangeslam programs`: where rs_run is).
 """
 
 
