@@ -9,11 +9,12 @@ include $(GEN)/board.mk
 BB := $(BUILD)/boards/$(BOARD)
 CSTD := -std=c11 -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -ffp-contract=off
 INCS := -Ilib/include -Ilib/src -Idrivers/include -Idrivers/runtime -Idrivers/runtime/linux/include \
-	-Ihost_tools/native/include -I$(GEN)
+	-Ihost_tools/native/include -I$(GEN) -I$(BUILD)/deps/monocypher
 CFLAGS := $(CSTD) $(BOARD_CFLAGS) $(INCS)
 
 CORE_SRCS := $(sort $(shell find lib/src -name '*.c'))
-LINK_SRCS := $(sort $(wildcard drivers/src/link/*.c)) drivers/src/runtime/device.c
+# Monocypher's sources are fetched by the top Makefile (mk/monocypher.mk) before this runs.
+LINK_SRCS := $(sort $(wildcard drivers/src/link/*.c)) drivers/src/runtime/device.c $(BUILD)/deps/monocypher/monocypher.c
 PARSER_SRCS := drivers/src/proto/ld06.c drivers/src/proto/common.c
 
 ifeq ($(BOARD_KIND),mcu)

@@ -20,11 +20,11 @@ $(BUILD)/bin/rangeslamd: CFLAGS_HOST += -I$(BUILD)/gen/host_sim
 
 size: ## build BOARD's image and check its flash and RAM use against the board's budget
 	@test -f $(BOARD_TOML) || { echo "size: no board file $(BOARD_TOML) (boards: $$(ls boards))"; exit 1; }
-	@$(MAKE) --no-print-directory BOARD=$(BOARD) BUILD=$(BUILD) $(BUILD)/gen/$(BOARD)/rs_board.h
+	@$(MAKE) --no-print-directory BOARD=$(BOARD) BUILD=$(BUILD) $(BUILD)/gen/$(BOARD)/rs_board.h $(MONOCYPHER_SRC)
 	@$(MAKE) --no-print-directory -f mk/board_build.make BOARD=$(BOARD) BUILD=$(BUILD) size
 
 firmware: ## build BOARD's image (rangeslamd for Linux boards, firmware.elf for MCU boards)
-	@$(MAKE) --no-print-directory BOARD=$(BOARD) BUILD=$(BUILD) $(BUILD)/gen/$(BOARD)/rs_board.h
+	@$(MAKE) --no-print-directory BOARD=$(BOARD) BUILD=$(BUILD) $(BUILD)/gen/$(BOARD)/rs_board.h $(MONOCYPHER_SRC)
 	@$(MAKE) --no-print-directory -f mk/board_build.make BOARD=$(BOARD) BUILD=$(BUILD) image
 
 boards: ## build and size-check every board that has its toolchain installed
@@ -37,7 +37,7 @@ test-boards: ## cross-build the aarch64 and Cortex-M7 boards and check their bud
 		if ! command -v $$cc >/dev/null; then echo "test-boards: SKIP $$b ($$cc not installed: make deps)"; continue; fi; \
 		$(MAKE) --no-print-directory BOARD=$$b BUILD=$(BUILD) size || exit 1; done
 
-test-profiles: $(BUILD)/tests/test_profile_format $(BUILD)/tests/test_profile_store $(BUILD)/tests/test_profile_link $(BUILD)/tests/test_profile_device $(HOST_PROGRAMS) ## profile format, store, link and device tests (C and pytest)
+test-profiles: $(BUILD)/tests/test_profile_format $(BUILD)/tests/test_profile_store $(BUILD)/tests/test_profile_link $(BUILD)/tests/test_profile_device $(BUILD)/tests/test_profile_signature $(HOST_PROGRAMS) ## profile format, store, link and device tests (C and pytest)
 	@for t in $(filter $(BUILD)/tests/%,$^); do $$t || exit 1; done
 	@RANGESLAM_BIN_DIR=$(abspath $(BUILD)/bin) $(PY) -m pytest -q tests/python/test_profiles_*.py $(PYTEST_ARGS)
 

@@ -138,7 +138,7 @@ static void setup_device(void)
     rs_config_default(&cfg);
     g_dev.running_len = (uint32_t)rs_profile_encode(&cfg, RS_SENSOR_LD06, 0, 0, g_dev.running, sizeof g_dev.running);
     g_dev.source = RS_LINK_SOURCE_DEFAULT;
-    rs_link_device_ops_t ops = {&g_dev, NULL, dev_commit, dev_running, NULL};
+    rs_link_device_ops_t ops = {&g_dev, NULL, dev_commit, dev_running, NULL, NULL};
     assert_int_equal(rs_link_server_init(&g_srv, &ops, RS_SENSOR_LD06, RS_LINK_CAP_AB_STORE), RS_OK);
 }
 

@@ -256,7 +256,17 @@ static void test_file_backend_keeps_the_profile_across_reopen(void **state)
     assert_int_equal(loaded_seq(&st, out, &len), 3);
     assert_memory_equal(out, blob, n);
     rs_blockdev_file_close(&bd);
-    assert_int_equal(rs_blockdev_file_open(&bd, path, 4096, 3), RS_ERR_BAD_INPUT); /* other geometry */
+    /* A two-block file from an older build grows by one erased block (the key's), slots intact. */
+    assert_int_equal(rs_blockdev_file_open(&bd, path, 4096, 3), RS_OK);
+    assert_int_equal(loaded_seq(&st, out, &len), 3);
+    uint8_t third[16];
+    assert_int_equal(bd.dev.read(bd.dev.context, 2, 0, third, sizeof third), RS_OK);
+    for (size_t i = 0; i < sizeof third; ++i) {
+        assert_int_equal(third[i], 0xFF);
+    }
+    rs_blockdev_file_close(&bd);
+    assert_int_equal(rs_blockdev_file_open(&bd, path, 4096, 2), RS_ERR_BAD_INPUT); /* larger: other geometry */
+    assert_int_equal(rs_blockdev_file_open(&bd, path, 1000, 3), RS_ERR_BAD_INPUT); /* not whole blocks */
     unlink(path);
 }
 

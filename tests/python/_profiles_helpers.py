@@ -169,3 +169,95 @@ class Daemon:
         finally:
             if self.proc.poll() is None:
                 self.proc.kill()
+
+
+class CanBridge:
+    """rs_profile_tool serve with its control on CAN frames as text lines (`7E0#0102...`), bridged to
+    python-can's virtual bus `channel`, so the host's can:// link reaches the C ISO-TP and link server
+    without SocketCAN. Faults, host to device and back, each drawn per frame (seeded):
+      drop      frame lost
+      flip      one bit of one data byte flipped (what CAN's own CRC would catch on a real bus: the
+                device sees a corrupt frame, as after a controller that passes errors through)
+      dup       frame delivered twice
+      reorder   frame held back and delivered after the next one
+    bus_off(seconds): the device's controller leaves the bus (every frame both ways lost), then
+    recovers, as a CAN controller does after 128 x 11 recessive bits."""
+
+    def __init__(self, tmp_path: Path, channel: str, *extra: str, drop: float = 0.0, flip: float = 0.0,
+                 dup: float = 0.0, reorder: float = 0.0, seed: int = 1, store: str = "slots.bin") -> None:
+        import can
+
+        exe = tool_path("rs_profile_tool")
+        self.proc = subprocess.Popen([str(exe), "serve", "--control", "stdio://?framing=can", "--sensor", "ld06",
+                                      "--arena", str(2 << 20), "--store", str(tmp_path / store), *SMALL_BOARD,
+                                      *extra],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.rates = {"drop": drop, "flip": flip, "dup": dup, "reorder": reorder}
+        self.rng = random.Random(seed)
+        self.lock = threading.Lock()
+        self.counts = {k: 0 for k in ("to_device", "from_device", "drop", "flip", "dup", "reorder", "bus_off")}
+        self.off_until = 0.0
+        self.held: dict[str, list] = {"down": [], "up": []}
+        self.stop_flag = threading.Event()
+        self.threads = [threading.Thread(target=self._down, daemon=True),
+                        threading.Thread(target=self._up, daemon=True)]
+        for t in self.threads:
+            t.start()
+
+    def bus_off(self, seconds: float) -> None:
+        self.off_until = time.monotonic() + seconds
+        self.counts["bus_off"] += 1
+
+    def _faults(self, direction: str, ident: int, data: bytes) -> list[tuple[int, bytes]]:
+        """The frames to deliver now for one frame sent."""
+        with self.lock:
+            if time.monotonic() < self.off_until:
+                return []
+            r = self.rng.random
+            if r() < self.rates["drop"]:
+                self.counts["drop"] += 1
+                return []
+            if data and r() < self.rates["flip"]:
+                self.counts["flip"] += 1
+                b = bytearray(data)
+                b[self.rng.randrange(len(b))] ^= 1 << self.rng.randrange(8)
+                data = bytes(b)
+            out = [(ident, data)]
+            if r() < self.rates["dup"]:
+                self.counts["dup"] += 1
+                out.append((ident, data))
+            held, self.held[direction] = self.held[direction], []
+            if r() < self.rates["reorder"]:
+                self.counts["reorder"] += 1
+                self.held[direction] = out
+                return held
+            return out + held
+
+    def _down(self) -> None:
+        while not self.stop_flag.is_set():
+            m = self.bus.recv(timeout=0.05)
+            if m is None or m.arbitration_id != 0x7E0:
+                continue
+            for ident, data in self._faults("down", m.arbitration_id, bytes(m.data)):
+                try:
+                    self.proc.stdin.write(f"{ident:03X}#{data.hex().upper()}\n".encode())
+                    self.proc.stdin.flush()
+                except (BrokenPipeError, ValueError):
+                    return
+                self.counts["to_device"] += 1
+
+    def _up(self) -> None:
+        import can
+
+        for raw in self.proc.stdout:
+            ident, _, data = raw.decode().strip().partition("#")
+            for i, d in self._faults("up", int(ident, 16), bytes.fromhex(data)):
+                self.bus.send(can.Message(arbitration_id=i, data=d, is_extended_id=False))
+                self.counts["from_device"] += 1
+
+    def close(self) -> str:
+        self.stop_flag.set()
+        err = stop(self.proc)
+        self.bus.shutdown()
+        return err

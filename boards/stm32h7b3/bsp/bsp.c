@@ -79,12 +79,13 @@ uint64_t rs_bsp_now_us(void)
 
 /* ---- A/B slots: NOR semantics (erase to 0xFF, program clears bits) in AHB SRAM ---- */
 #define SLOT_BYTES 8192u
-static uint8_t g_slots[2][SLOT_BYTES] __attribute__((section(".noinit")));
+#define SLOTS 3u /* A, B, and the profile-signing key (rs_device.h) */
+static uint8_t g_slots[SLOTS][SLOT_BYTES] __attribute__((section(".noinit")));
 
 static rs_status_t slot_read(void *ctx, uint32_t block, uint32_t off, void *buf, uint32_t n)
 {
     (void)ctx;
-    RS_VERIFY(block < 2u && off <= SLOT_BYTES && n <= SLOT_BYTES - off, RS_ERR_INVALID_ARG);
+    RS_VERIFY(block < SLOTS && off <= SLOT_BYTES && n <= SLOT_BYTES - off, RS_ERR_INVALID_ARG);
     memcpy(buf, &g_slots[block][off], n);
     return RS_OK;
 }
@@ -92,7 +93,7 @@ static rs_status_t slot_read(void *ctx, uint32_t block, uint32_t off, void *buf,
 static rs_status_t slot_prog(void *ctx, uint32_t block, uint32_t off, const void *buf, uint32_t n)
 {
     (void)ctx;
-    RS_VERIFY(block < 2u && off <= SLOT_BYTES && n <= SLOT_BYTES - off, RS_ERR_INVALID_ARG);
+    RS_VERIFY(block < SLOTS && off <= SLOT_BYTES && n <= SLOT_BYTES - off, RS_ERR_INVALID_ARG);
     const uint8_t *src = (const uint8_t *)buf;
     for (uint32_t i = 0; i < n; ++i) {
         g_slots[block][off + i] &= src[i];
@@ -103,11 +104,11 @@ static rs_status_t slot_prog(void *ctx, uint32_t block, uint32_t off, const void
 static rs_status_t slot_erase(void *ctx, uint32_t block)
 {
     (void)ctx;
-    RS_VERIFY(block < 2u, RS_ERR_INVALID_ARG);
+    RS_VERIFY(block < SLOTS, RS_ERR_INVALID_ARG);
     memset(g_slots[block], 0xFF, SLOT_BYTES);
     return RS_OK;
 }
 
-static const rs_blockdev_t k_flash = {NULL, slot_read, slot_prog, slot_erase, NULL, SLOT_BYTES, 2u, 1u};
+static const rs_blockdev_t k_flash = {NULL, slot_read, slot_prog, slot_erase, NULL, SLOT_BYTES, SLOTS, 1u};
 
 const rs_blockdev_t *rs_bsp_profile_flash(void) { return &k_flash; }

@@ -15,11 +15,18 @@
  * changes too. The new map starts at the robot's pose at the switch; poses reported by the
  * device stay continuous (device frame = origin at switch composed with the new map frame),
  * and odometry is fed to the new core relative to the odometry at the switch.
+ *
+ * Signed profiles: when the flash has a third block (first_block + 2), it holds the profile-signing
+ * public key (rs_key_store.h), set once over the link (KEY). With a key stored, COMMIT accepts only
+ * profiles signed under it (rs_profile_link.h); without one, or on a flash of two blocks, the device
+ * accepts profiles exactly as an unkeyed device always has. Stored profiles are not re-verified at
+ * boot: they were verified before they were written, and the flash is trusted as the firmware is.
  */
 #ifndef RSDRV_RS_DEVICE_H
 #define RSDRV_RS_DEVICE_H
 
 #include "rangeslam/rs_config.h"
+#include "rangeslam/rs_key_store.h"
 #include "rangeslam/rs_profile.h"
 #include "rangeslam/rs_profile_store.h"
 #include "rangeslam/rs_slam.h"
@@ -34,7 +41,7 @@ typedef struct rs_device_config {
     void *arena; /* LENT by the caller for the device's lifetime; every core init uses it */
     size_t arena_bytes;
     const rs_blockdev_t *flash; /* LENT; NULL: profiles live in RAM only (lost at reset) */
-    uint32_t first_block;       /* A/B slots: first_block and first_block + 1 */
+    uint32_t first_block;       /* A/B slots: first_block and first_block + 1; the key: + 2 */
     rs_config_t board_default;  /* runs when no stored profile applies */
 } rs_device_config_t;
 
@@ -55,6 +62,8 @@ typedef struct rs_device {
     rs_device_config_t cfg;
     rs_profile_store_t store;
     int32_t has_store;
+    rs_key_store_t keys;
+    int32_t has_key_store; /* the flash has the key block */
     rs_slam_t *slam;
     rs_config_t active;
     uint32_t active_seq;
@@ -78,7 +87,7 @@ typedef struct rs_device {
     rs_link_server_t link;
 } rs_device_t;
 
-/* Builds the device: loads the store, initialises the core, the link server.
+/* Builds the device: loads the store and the key, initialises the core, the link server.
  * BORROWS cfg (copied). Returns RS_OK, RS_ERR_BAD_CONFIG (board default invalid),
  * RS_ERR_NO_MEMORY (the board default does not fit the arena), RS_ERR_IO (flash read failed),
  * RS_ERR_INVALID_ARG. A stored profile that fails is skipped and counted, never fatal. */

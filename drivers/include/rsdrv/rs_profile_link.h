@@ -16,6 +16,9 @@
  *                       without writing (a retried COMMIT whose COMMIT_R was lost).
  *   GET     -> GET_R    a chunk of the running profile blob
  *   STATUS  -> STATUS_R device-defined body (pose, map figures), via the status hook
+ *   KEY     -> KEY_R    the profile-signing public key: query (empty body) or provision once
+ *                       ({u8 algorithm, u8[32] key}); once a key is set, COMMIT accepts only
+ *                       profiles followed by a valid signature block under it (rs_signature.h)
  *   any     -> NACK     {u8 request type, u8 code (RS_LINK_NACK_*), u16 detail}
  * Full specification: docs/protocols/profile-link.md. Pure C, no OS headers, no heap; time is
  * passed in by the caller (now_us) for the staging timeout.
@@ -26,6 +29,7 @@
 #include "rangeslam/rs_profile.h"
 #include "rangeslam/rs_types.h"
 #include "rsdrv/rs_link_frame.h"
+#include "rsdrv/rs_signature.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -34,6 +38,8 @@ extern "C" {
 #define RS_LINK_PROTOCOL_VERSION 1u
 #define RS_LINK_MAX_CHUNK 128u                /* PUT / GET data bytes per message */
 #define RS_LINK_STAGING_TIMEOUT_US 10000000u  /* a transfer idle this long is dropped */
+/* A transfer: the largest profile, plus a signature block when it is signed. */
+#define RS_LINK_MAX_TRANSFER (RS_PROFILE_MAX_BYTES + RS_SIG_BLOCK_BYTES)
 
 enum rs_link_type {
     RS_LINK_INFO = 0x01,
@@ -41,6 +47,7 @@ enum rs_link_type {
     RS_LINK_COMMIT = 0x03,
     RS_LINK_GET = 0x04,
     RS_LINK_STATUS = 0x05,
+    RS_LINK_KEY = 0x06,
     RS_LINK_RESPONSE = 0x80, /* response type = request type | RS_LINK_RESPONSE */
     RS_LINK_NACK = 0xEE
 };
@@ -61,7 +68,11 @@ enum rs_link_nack {
     RS_LINK_NACK_STALE = 12,       /* sequence not newer than the running one */
     RS_LINK_NACK_NO_MEMORY = 13,   /* capacities need more arena than the device has */
     RS_LINK_NACK_STORAGE = 14,     /* flash write failed; the running profile stays */
-    RS_LINK_NACK_UNSUPPORTED = 15  /* request not available on this device */
+    RS_LINK_NACK_UNSUPPORTED = 15, /* request not available on this device */
+    RS_LINK_NACK_UNSIGNED = 16,    /* the device has a key and the profile carries no signature */
+    RS_LINK_NACK_WRONG_KEY = 17,   /* signed by another key (its key id is not the device's) */
+    RS_LINK_NACK_BAD_SIGNATURE = 18, /* names the device's key but does not verify (tampered) */
+    RS_LINK_NACK_KEY_SET = 19      /* KEY: another key is already provisioned (set once) */
 };
 
 /* INFO_R capability bits. */
@@ -69,6 +80,8 @@ enum rs_link_nack {
 #define RS_LINK_CAP_GET 0x0002u
 #define RS_LINK_CAP_STATUS 0x0004u
 #define RS_LINK_CAP_LIVE_APPLY 0x0008u /* applied at a scan boundary without a restart */
+#define RS_LINK_CAP_SIGNED 0x0010u     /* KEY is available: signatures are checked once a key is set */
+#define RS_LINK_CAP_KEY_SET 0x0020u    /* a key is provisioned: only signed profiles are accepted */
 
 /* INFO_R profile source. */
 enum rs_link_source { RS_LINK_SOURCE_NONE = 0, RS_LINK_SOURCE_DEFAULT = 1, RS_LINK_SOURCE_STORED = 2 };
@@ -92,6 +105,10 @@ typedef struct rs_link_device_ops {
     rs_status_t (*running)(void *context, const uint8_t **blob, uint32_t *source);
     /* Optional (NULL: STATUS is NACKed UNSUPPORTED). FILLS out (cap bytes); returns length. */
     rs_status_t (*status)(void *context, uint8_t *out, size_t cap);
+    /* Optional (NULL: KEY is NACKed UNSUPPORTED and signatures are never required). Stores the
+     * public key once, power-loss safe (rs_key_store_provision): returns 1 written, 0 already
+     * this key, RS_ERR_STATE another key is stored, RS_ERR_IO. BORROWS key for the call. */
+    rs_status_t (*provision)(void *context, const uint8_t key[RS_SIG_KEY_BYTES]);
 } rs_link_device_ops_t;
 
 typedef struct rs_link_server_stats {
@@ -100,13 +117,16 @@ typedef struct rs_link_server_stats {
     uint64_t commits;        /* profiles handed to the commit hook and accepted */
     uint64_t commit_repeats; /* COMMITs of the already running profile (answered, nothing written) */
     uint64_t transfers_timed_out;
+    uint64_t signature_refusals; /* COMMITs refused UNSIGNED, WRONG_KEY or BAD_SIGNATURE */
 } rs_link_server_stats_t;
 
 typedef struct rs_link_server {
     rs_link_device_ops_t ops;
     uint32_t sensor_id;
     uint32_t caps;
-    uint8_t staging[RS_PROFILE_MAX_BYTES];
+    uint8_t key[RS_SIG_KEY_BYTES]; /* the provisioned public key, when has_key */
+    int32_t has_key;
+    uint8_t staging[RS_LINK_MAX_TRANSFER];
     uint32_t staged; /* contiguous bytes received from offset 0 */
     uint32_t total;  /* declared by the transfer's PUTs; 0 when no transfer */
     uint64_t last_put_us;
@@ -117,6 +137,11 @@ typedef struct rs_link_server {
  * otherwise. O(1). */
 rs_status_t rs_link_server_init(rs_link_server_t *srv, const rs_link_device_ops_t *ops, uint32_t sensor_id,
                                 uint32_t caps);
+
+/* Makes the server require profiles signed under key (Ed25519 public key), as loaded from the
+ * device's key store at boot. BORROWS key (copied). RS_ERR_INVALID_ARG for NULL, RS_ERR_UNSUPPORTED
+ * when ops->provision is NULL (a device that cannot store a key cannot hold one). O(1). */
+rs_status_t rs_link_server_set_key(rs_link_server_t *srv, const uint8_t key[RS_SIG_KEY_BYTES]);
 
 /* Handles one request message and FILLS rsp (cap >= RS_LINK_MAX_MESSAGE) with the response.
  * Returns the response length (> 0), or 0 for a message too short to carry a token (dropped,

@@ -64,7 +64,8 @@ rs_status_t rs_blockdev_file_open(rs_blockdev_file_t *bd, const char *path, uint
         return RS_ERR_IO;
     }
     long have = ftell(fp);
-    if (have != 0 && have != want) {
+    /* A file of fewer whole blocks (made by an older build) grows by erased blocks. */
+    if (have > want || have % (long)block_bytes != 0) {
         fclose(fp);
         return RS_ERR_BAD_INPUT;
     }
@@ -77,8 +78,8 @@ rs_status_t rs_blockdev_file_open(rs_blockdev_file_t *bd, const char *path, uint
     bd->dev.block_bytes = block_bytes;
     bd->dev.block_count = block_count;
     bd->dev.prog_bytes = 1;
-    if (have == 0) {
-        for (uint32_t b = 0; b < block_count; ++b) {
+    if (have < want) {
+        for (uint32_t b = (uint32_t)(have / (long)block_bytes); b < block_count; ++b) {
             if (file_erase(bd, b) != RS_OK) {
                 rs_blockdev_file_close(bd);
                 return RS_ERR_IO;

@@ -377,7 +377,8 @@ int main(int argc, char **argv)
         } else {
             snprintf(path, sizeof path, "%s/%s", o.state_dir, file);
         }
-        st = rs_blockdev_file_open(&flash, path, RS_BOARD_STORE_BLOCK_BYTES, 2);
+        /* A and B slots, then the profile-signing key (rs_device.h). */
+        st = rs_blockdev_file_open(&flash, path, RS_BOARD_STORE_BLOCK_BYTES, 3);
         if (st < 0) {
             fprintf(stderr, "rangeslamd: profile slots %s: %s\n", path, rs_strerror(st));
             return 1;

@@ -4,6 +4,7 @@
 #include "rangeslam/rs_crc32.h"
 #include "rsdrv/rs_drv.h"
 #include "rsdrv/rs_profile_link.h"
+#include "rsdrv/rs_signature.h"
 
 rs_status_t rs_link_server_init(rs_link_server_t *srv, const rs_link_device_ops_t *ops, uint32_t sensor_id,
                                 uint32_t caps)
@@ -12,7 +13,18 @@ rs_status_t rs_link_server_init(rs_link_server_t *srv, const rs_link_device_ops_
     memset(srv, 0, sizeof *srv);
     srv->ops = *ops;
     srv->sensor_id = sensor_id;
-    srv->caps = caps | RS_LINK_CAP_GET | (ops->status != NULL ? RS_LINK_CAP_STATUS : 0u);
+    srv->caps = caps | RS_LINK_CAP_GET | (ops->status != NULL ? RS_LINK_CAP_STATUS : 0u) |
+                (ops->provision != NULL ? RS_LINK_CAP_SIGNED : 0u);
+    return RS_OK;
+}
+
+rs_status_t rs_link_server_set_key(rs_link_server_t *srv, const uint8_t key[RS_SIG_KEY_BYTES])
+{
+    RS_VERIFY(srv != NULL && key != NULL, RS_ERR_INVALID_ARG);
+    RS_VERIFY(srv->ops.provision != NULL, RS_ERR_UNSUPPORTED);
+    memcpy(srv->key, key, RS_SIG_KEY_BYTES);
+    srv->has_key = 1;
+    srv->caps |= RS_LINK_CAP_KEY_SET;
     return RS_OK;
 }
 
@@ -94,8 +106,8 @@ static rs_status_t on_put(rs_link_server_t *srv, const uint8_t *req, size_t len,
     uint32_t offset = rs_le16(req + 2);
     uint32_t total = rs_le16(req + 4);
     uint32_t n = (uint32_t)len - 6u;
-    if (total > RS_PROFILE_MAX_BYTES) {
-        return nack(srv, req, RS_LINK_NACK_TOO_LARGE, RS_PROFILE_MAX_BYTES, rsp);
+    if (total > RS_LINK_MAX_TRANSFER) {
+        return nack(srv, req, RS_LINK_NACK_TOO_LARGE, RS_LINK_MAX_TRANSFER, rsp);
     }
     if (offset + n > total) {
         return nack(srv, req, RS_LINK_NACK_BAD_REQUEST, 0, rsp);
@@ -138,6 +150,40 @@ static rs_status_t on_commit(rs_link_server_t *srv, const uint8_t *req, size_t l
     if (rs_crc32(0, srv->staging, total) != crc) {
         return nack(srv, req, RS_LINK_NACK_TRANSFER_CRC, 0, rsp);
     }
+    /* The profile's own length; what follows it may only be one signature block. */
+    rs_profile_header_t ph;
+    rs_status_t st = rs_profile_check(srv->staging, total, &ph);
+    if (st < 0) {
+        return nack(srv, req, rs_link_nack_code(st), st == RS_ERR_VERSION ? ph.version_major : 0u, rsp);
+    }
+    uint32_t plen = ph.total_bytes;
+    if (plen > RS_PROFILE_MAX_BYTES) { /* the transfer's room beyond it is for a signature block */
+        return nack(srv, req, RS_LINK_NACK_TOO_LARGE, RS_PROFILE_MAX_BYTES, rsp);
+    }
+    rs_sig_block_t sig;
+    int32_t signed_profile = 0;
+    if (plen != total) { /* trailing bytes would be stored but not covered by the CRC */
+        if (rs_sig_block_parse(srv->staging + plen, total - plen, &sig) != RS_OK) {
+            return nack(srv, req, RS_LINK_NACK_PARSE, 0, rsp);
+        }
+        signed_profile = 1;
+    }
+    /* With a key, nothing from the transfer is parsed further before its signature holds. Without
+     * one, a signature block is accepted unchecked (the profile is the same profile). */
+    if (srv->has_key) {
+        uint8_t code = 0;
+        if (!signed_profile) {
+            code = RS_LINK_NACK_UNSIGNED;
+        } else if (memcmp(sig.key_id, srv->key, RS_SIG_KEY_ID_BYTES) != 0) {
+            code = RS_LINK_NACK_WRONG_KEY;
+        } else if (rs_sig_ed25519_verify(sig.signature, srv->key, srv->staging, plen) != RS_OK) {
+            code = RS_LINK_NACK_BAD_SIGNATURE;
+        }
+        if (code != 0u) {
+            srv->stats.signature_refusals++;
+            return nack(srv, req, code, 0, rsp);
+        }
+    }
     rs_config_t cfg;
     if (srv->ops.base != NULL) {
         cfg = *srv->ops.base;
@@ -145,20 +191,17 @@ static rs_status_t on_commit(rs_link_server_t *srv, const uint8_t *req, size_t l
         rs_config_default(&cfg);
     }
     rs_profile_info_t info;
-    rs_status_t st = rs_profile_apply(srv->staging, total, srv->sensor_id, &cfg, &info);
+    st = rs_profile_apply(srv->staging, plen, srv->sensor_id, &cfg, &info);
     if (st < 0) {
         uint16_t detail = st == RS_ERR_VERSION ? info.header.version_major : info.bad_key_id;
         return nack(srv, req, rs_link_nack_code(st), detail, rsp);
-    }
-    if (info.header.total_bytes != total) { /* trailing bytes would be stored but not covered by the CRC */
-        return nack(srv, req, RS_LINK_NACK_PARSE, 0, rsp);
     }
     const uint8_t *blob;
     uint32_t source;
     rs_profile_header_t run;
     uint32_t run_len = running_blob(srv, &blob, &source, &run);
     if (run_len != 0u && source == RS_LINK_SOURCE_STORED) {
-        if (run_len == total && memcmp(blob, srv->staging, total) == 0) {
+        if (run_len == plen && memcmp(blob, srv->staging, plen) == 0) {
             srv->stats.commit_repeats++;
             return commit_reply(req, info.header.seq, 0, rsp);
         }
@@ -167,7 +210,7 @@ static rs_status_t on_commit(rs_link_server_t *srv, const uint8_t *req, size_t l
         }
     }
     uint16_t detail = 0;
-    st = srv->ops.commit(srv->ops.context, srv->staging, total, &cfg, &detail);
+    st = srv->ops.commit(srv->ops.context, srv->staging, plen, &cfg, &detail);
     if (st < 0) {
         return nack(srv, req, rs_link_nack_code(st), detail, rsp);
     }
@@ -215,6 +258,45 @@ static rs_status_t on_status(rs_link_server_t *srv, const uint8_t *req, uint8_t 
     return k + n;
 }
 
+/* KEY: an empty body asks; {u8 algorithm, u8[32] key} provisions once. KEY_R: {u8 algorithm (0
+ * none), u8 stored (1 written by this request), u8[32] key (zeros when none)}. */
+static rs_status_t on_key(rs_link_server_t *srv, const uint8_t *req, size_t len, uint8_t *rsp)
+{
+    if (srv->ops.provision == NULL) {
+        return nack(srv, req, RS_LINK_NACK_UNSUPPORTED, 0, rsp);
+    }
+    uint8_t stored = 0;
+    if (len == 3u + RS_SIG_KEY_BYTES) {
+        if (req[2] != RS_SIG_ALG_ED25519) {
+            return nack(srv, req, RS_LINK_NACK_UNSUPPORTED, req[2], rsp);
+        }
+        const uint8_t *key = req + 3;
+        if (srv->has_key) {
+            if (memcmp(srv->key, key, RS_SIG_KEY_BYTES) != 0) {
+                return nack(srv, req, RS_LINK_NACK_KEY_SET, 0, rsp);
+            }
+        } else {
+            rs_status_t st = srv->ops.provision(srv->ops.context, key);
+            if (st < 0) {
+                return nack(srv, req, st == RS_ERR_STATE ? RS_LINK_NACK_KEY_SET : rs_link_nack_code(st), 0, rsp);
+            }
+            stored = st == 1 ? 1u : 0u;
+            (void)rs_link_server_set_key(srv, key);
+        }
+    } else if (len != 2u) {
+        return nack(srv, req, RS_LINK_NACK_BAD_REQUEST, 0, rsp);
+    }
+    rs_status_t k = reply_header(req, rsp);
+    rsp[k] = srv->has_key ? RS_SIG_ALG_ED25519 : 0u;
+    rsp[k + 1] = stored;
+    if (srv->has_key) {
+        memcpy(rsp + k + 2, srv->key, RS_SIG_KEY_BYTES);
+    } else {
+        memset(rsp + k + 2, 0, RS_SIG_KEY_BYTES);
+    }
+    return k + 2 + (rs_status_t)RS_SIG_KEY_BYTES;
+}
+
 rs_status_t rs_link_server_handle(rs_link_server_t *srv, const uint8_t *req, size_t len, uint64_t now_us,
                                   uint8_t *rsp, size_t cap)
 {
@@ -234,6 +316,7 @@ rs_status_t rs_link_server_handle(rs_link_server_t *srv, const uint8_t *req, siz
     case RS_LINK_COMMIT: return on_commit(srv, req, len, rsp);
     case RS_LINK_GET: return on_get(srv, req, len, rsp);
     case RS_LINK_STATUS: return on_status(srv, req, rsp, cap);
+    case RS_LINK_KEY: return on_key(srv, req, len, rsp);
     default: return nack(srv, req, RS_LINK_NACK_BAD_REQUEST, 0, rsp);
     }
 }

@@ -59,6 +59,12 @@ static rs_status_t on_running(void *ctx, const uint8_t **blob, uint32_t *source)
     return (rs_status_t)dev->running_len;
 }
 
+static rs_status_t on_provision(void *ctx, const uint8_t key[RS_SIG_KEY_BYTES])
+{
+    rs_device_t *dev = (rs_device_t *)ctx;
+    return rs_key_store_provision(&dev->keys, key);
+}
+
 static rs_status_t on_status(void *ctx, uint8_t *out, size_t cap)
 {
     rs_device_status_t st;
@@ -104,6 +110,13 @@ rs_status_t rs_device_init(rs_device_t *dev, const rs_device_config_t *cfg)
             return st;
         }
         dev->has_store = 1;
+        if (cfg->flash->block_count - cfg->first_block >= 3u) {
+            st = rs_key_store_init(&dev->keys, cfg->flash, cfg->first_block + 2u);
+            if (st < 0) {
+                return st;
+            }
+            dev->has_key_store = 1;
+        }
         loaded = load_stored(dev, &run, &seq);
         if (loaded < 0) {
             return loaded;
@@ -128,9 +141,19 @@ rs_status_t rs_device_init(rs_device_t *dev, const rs_device_config_t *cfg)
     dev->active_seq = seq;
     dev->active_source = dev->running_source;
     dev->generation = 1;
-    rs_link_device_ops_t ops = {dev, &dev->cfg.board_default, on_commit, on_running, on_status};
+    rs_link_device_ops_t ops = {dev, &dev->cfg.board_default, on_commit, on_running, on_status,
+                                dev->has_key_store ? on_provision : NULL};
     uint32_t caps = RS_LINK_CAP_LIVE_APPLY | (dev->has_store ? RS_LINK_CAP_AB_STORE : 0u);
-    return rs_link_server_init(&dev->link, &ops, cfg->sensor_id, caps);
+    st = rs_link_server_init(&dev->link, &ops, cfg->sensor_id, caps);
+    if (st < 0 || !dev->has_key_store) {
+        return st;
+    }
+    uint8_t key[RS_SIG_KEY_BYTES];
+    st = rs_key_store_load(&dev->keys, key);
+    if (st == RS_ERR_NOT_FOUND) {
+        return RS_OK; /* not provisioned (or a provisioning cut short): unsigned profiles run */
+    }
+    return st < 0 ? st : rs_link_server_set_key(&dev->link, key);
 }
 
 /* Re-initialises the core with the pending profile; the map restarts at the current pose. */

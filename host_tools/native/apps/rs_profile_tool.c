@@ -301,7 +301,7 @@ static int cmd_serve(int argc, char **argv)
     dc.arena = malloc(arena);
     static rs_blockdev_file_t flash;
     if (store != NULL) {
-        rs_status_t st = rs_blockdev_file_open(&flash, store, 4096, 2);
+        rs_status_t st = rs_blockdev_file_open(&flash, store, 4096, 3);
         if (st < 0) {
             fprintf(stderr, "rs_profile_tool: store %s: %s\n", store, rs_strerror(st));
             return 1;

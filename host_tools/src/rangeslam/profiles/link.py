@@ -20,7 +20,8 @@ from cobs import cobs
 from ..errors import RangeslamError
 from . import format as pformat
 
-INFO, PUT, COMMIT, GET, STATUS = 0x01, 0x02, 0x03, 0x04, 0x05
+INFO, PUT, COMMIT, GET, STATUS, KEY = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+CAP_SIGNED, CAP_KEY_SET = 0x10, 0x20
 RESPONSE, NACK = 0x80, 0xEE
 SOURCES = {0: "none", 1: "board default", 2: "stored"}
 
@@ -41,6 +42,10 @@ NACKS: dict[int, tuple[str, str]] = {
     13: ("NO_MEMORY", "the profile's capacities need more memory than the device's arena"),
     14: ("STORAGE", "the device could not write its flash; the running profile stays"),
     15: ("UNSUPPORTED", "the device does not support this request"),
+    16: ("UNSIGNED", "the device has a signing key and the profile is not signed (push-profile --sign KEY)"),
+    17: ("WRONG_KEY", "the profile is signed by another key than the one provisioned on the device"),
+    18: ("BAD_SIGNATURE", "the signature does not verify: the profile changed after signing, or it is forged"),
+    19: ("KEY_SET", "the device already holds another signing key (a key is set once)"),
 }
 MAX_MESSAGE = 256
 
@@ -247,6 +252,15 @@ class LinkClient:
                 raise LinkError("GET returned no data before the end of the profile")
         return bytes(out)
 
+    def key(self, public_key: bytes | None = None) -> tuple[bytes | None, bool]:
+        """KEY: asks for the device's signing key, or provisions public_key (set once). Returns
+        (the key the device holds or None, whether this request wrote it)."""
+        body = b"" if public_key is None else bytes([1]) + public_key
+        b = self.request(KEY, body)
+        if len(b) < 34:
+            raise LinkError(f"KEY response of {len(b)} bytes is too short")
+        return (bytes(b[2:34]) if b[0] == 1 else None), bool(b[1])
+
     def status(self) -> DeviceStatus:
         b = self.request(STATUS)
         if len(b) < 60:
@@ -263,9 +277,11 @@ def _key_name(key_id: int) -> str | None:
     return None
 
 
-def push(client: LinkClient, profile: pformat.Profile, verify: bool = False) -> tuple[int, bool]:
+def push(client: LinkClient, profile: pformat.Profile, verify: bool = False,
+         signer: Callable[[bytes], bytes] | None = None) -> tuple[int, bool]:
     """INFO, encode (sequence = running + 1 unless the profile fixes one), PUT, COMMIT[, GET: every
     parameter of the profile as the device holds it (float32), then the bytes].
+    signer(blob) gives the signature block sent after the blob (signing.block).
     Returns (sequence, stored) where stored is False when the device already ran this profile."""
     info = client.info()
     if info.sensor_id != profile.sensor_id:
@@ -278,8 +294,9 @@ def push(client: LinkClient, profile: pformat.Profile, verify: bool = False) -> 
     if len(blob) > info.max_profile_bytes:
         raise pformat.ProfileError("RS_ERR_CAPACITY", f"profile of {len(blob)} bytes exceeds the device's "
                                                       f"{info.max_profile_bytes}")
-    client.put_profile(blob, chunk=min(128, info.max_chunk))
-    got_seq, stored = client.commit(blob)
+    sent = blob + signer(blob) if signer is not None else blob
+    client.put_profile(sent, chunk=min(128, info.max_chunk))
+    got_seq, stored = client.commit(sent)
     if verify:
         back = client.get_profile()
         wrong = pformat.mismatches(profile.params, pformat.decode(back, expected_sensor=info.sensor_id))

@@ -9,8 +9,8 @@ import sys
 
 from ..errors import RangeslamError
 from . import format as pformat
-from . import text
-from .link import LinkClient, NackError, push
+from . import signing, text
+from .link import CAP_KEY_SET, LinkClient, NackError, push
 from .transports import open_link
 
 LINK_HELP = ("link URL: serial:///dev/ttyUSB0?baud=115200; can://can0 (SocketCAN, ISO-TP ids "
@@ -24,11 +24,16 @@ PUSH_EPILOG = """examples:
   push-profile --link 'can:///dev/ttyACM0?interface=slcan&bitrate=500000' --timeout 1 tuned.yaml
   push-profile --link usb://1209:0001 --seq 12 tuned.yaml
   push-profile --link serial:///dev/ttyUSB0 itof-80deg          a shipped profile, by name
+  push-profile --link can://can0 --sign robot.key tuned.yaml     signed (rangeslam keygen, provision-key)
 PROFILE is any profile layout (tune-profile's output, `format: rangeslam-profile/1`, a board file).
 A profile without parameters is refused unless --allow-empty (it would reset the device to its
 board's defaults). --verify reads the profile back and checks every parameter as the device holds it.
 The sequence number is the device's running one + 1 unless --seq or the file's `sequence` sets it.
 Every refusal names its reason (WRONG_SENSOR, BAD_VALUE with the parameter, STALE, NO_MEMORY, ...).
+Signed profiles: a device provisioned with a public key (`rangeslam provision-key`) accepts only
+profiles signed by its private key: --sign KEY signs at push time, with the sequence chosen then;
+a file signed by `tune-profile --sign` carries its sequence and signature and is pushed as it is.
+Refusals: UNSIGNED, WRONG_KEY, BAD_SIGNATURE (changed after signing), STALE (an older sequence).
 """
 
 GET_EPILOG = """examples:
@@ -61,6 +66,8 @@ def main_push(argv: list[str] | None = None) -> int:
                     help="read the profile back; every parameter must be the file's (float32) and the bytes equal")
     ap.add_argument("--allow-empty", action="store_true",
                     help="push a profile with no parameters (the board's defaults)")
+    ap.add_argument("--sign", metavar="KEY",
+                    help="sign the profile with this Ed25519 private key (from `rangeslam keygen`)")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     args = ap.parse_args(argv)
     return _guarded("push-profile", lambda: _push(args))
@@ -86,12 +93,16 @@ def _push(args: argparse.Namespace) -> int:
     prof = doc.device_profile()
     if args.seq is not None:
         prof.seq = args.seq
+    signer = _signer(args, doc)
     ch, client = _client(args)
     try:
-        seq, stored = push(client, prof, verify=args.verify)
+        seq, stored = push(client, prof, verify=args.verify, signer=signer)
         info = client.info()
     finally:
         ch.close()
+    if signer is not None and not info.capabilities & CAP_KEY_SET:
+        print("push-profile: warning: the device holds no signing key, so it did not check the signature "
+              "(rangeslam provision-key sets one)", file=sys.stderr)
     result = {"sequence": seq, "stored": stored, "parameters": len(prof.params), "running_seq": info.running_seq,
               "resends": client.resends, "verified": bool(args.verify)}
     if args.json:
@@ -102,6 +113,25 @@ def _push(args: argparse.Namespace) -> int:
         print(f"profile {args.profile}: {len(prof.params)} parameters, sequence {seq} {what}; "
               f"device reports sequence {info.running_seq}{checked}")
     return 0
+
+def _signer(args: argparse.Namespace, doc: text.TextProfile):
+    """The signature block maker for this push: --sign's key, or the signature a signed file carries."""
+    if args.sign:
+        key = signing.load_private_key(args.sign)
+        return lambda blob: signing.block(key, blob)
+    sig = doc.metadata.get("signature")
+    if sig is None:
+        return None
+    if not isinstance(sig, dict):
+        raise RangeslamError(f"{doc.source}: `signature` must be a mapping (key_id, value)")
+    if doc.sequence is None:
+        raise RangeslamError(f"{doc.source}: a signed profile needs the `sequence` it was signed with")
+    if args.seq is not None and args.seq != doc.sequence:
+        raise RangeslamError(f"{doc.source} is signed with sequence {doc.sequence}; --seq {args.seq} would "
+                             "break the signature (re-sign with --sign KEY)")
+    sig_block = signing.block_from_fields(sig.get("key_id", ""), sig.get("value", ""), doc.source)
+    return lambda blob: sig_block
+
 
 def main_get(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="get-profile", description="Read the profile a device runs.",

@@ -45,7 +45,8 @@ FORMAT_TAG = pformat.FORMAT_TAG
 SECTIONS = ("params", "parameters")
 #: top-level keys that describe a profile instead of being parameters
 METADATA_KEYS = frozenset({"format", "schema", "sensor", "sensor_id", "sequence", "name", "description",
-                           "tuning", "meta", "metadata", "created", "space", "error", "format_version"})
+                           "tuning", "meta", "metadata", "created", "space", "error", "format_version",
+                           "signature"})
 PROFILES_DIR = Path(__file__).resolve().parents[1] / "data" / "profiles"
 
 

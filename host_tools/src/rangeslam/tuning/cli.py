@@ -17,6 +17,7 @@ EPILOG = """examples:
   tune-profile --space paper5 --data D.yaml --budget 20 --out P.yaml --runner synthetic   # dry run, no core
   tune-profile --space carto.yaml --data D.yaml --budget 60 --out carto_best.yaml \
       --runner './run_carto.sh {profile} {log} {map_base}' --render-template carto.lua.in   # another system
+  tune-profile --space paper5 --data D.yaml --budget 60 --out P.yaml --sign robot.key     # signed profile
   tune-profile transfer --space paper5 --data D.yaml --train intel,aces --validate csail --budget 40 --out T.yaml
 
 The trial database and per-trial files go to --workdir (default: PROFILE.tuning/ beside --out).
@@ -48,6 +49,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--metric", choices=("chamfer_mean_m", "chamfer_median_m"),
                    help="overrides the data file's metric")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--sign", type=Path, metavar="KEY",
+                   help="sign the written profile with this Ed25519 private key (rangeslam keygen), so a "
+                        "provisioned device accepts it from push-profile as it is")
+    p.add_argument("--sequence", type=int,
+                   help="sequence number written into the profile (default with --sign: the current Unix "
+                        "time, so a profile signed later is newer)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -83,6 +90,17 @@ def _setup(args: argparse.Namespace):
         raise InputError(f"--budget must be at least 1, got {args.budget}")
     if args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
+    if args.sequence is not None and not 0 <= args.sequence <= 0xFFFFFFFF:
+        raise InputError(f"--sequence must be in 0..4294967295, got {args.sequence}")
+    args.sign_key = None
+    if args.sign is not None:  # before the study: a bad key file must not cost hours of trials
+        from ..profiles import signing
+
+        args.sign_key = signing.load_private_key(args.sign)
+        if args.sequence is None:
+            import time
+
+            args.sequence = int(time.time()) & 0xFFFFFFFF
     space = load_space(args.space)
     data = load_data(args.data, check_files=False)
     if args.metric:
@@ -121,7 +139,8 @@ def _tune(args: argparse.Namespace) -> int:
     }
     if res.baseline is not None:
         meta["baseline_error_m"] = res.baseline.value
-    write_profile(args.out, study.profile_params(best.params), data.sensor, meta, external=space.external)
+    write_profile(args.out, study.profile_params(best.params), data.sensor, meta, external=space.external,
+                  sequence=args.sequence, sign_key=args.sign_key)
     print(f"best trial {best.id}: {data.metric} {best.value:.4g} (predicted {res.predicted_mean:.4g} "
           f"± {res.predicted_sd:.2g}); profile written to {args.out}")
     if isinstance(runner, CommandRunner) and runner.render is not None:
@@ -152,7 +171,7 @@ def _transfer(args: argparse.Namespace) -> int:
             "dispersion_std_pct": {r["parameter"]: round(r["std_pct"], 2) for r in res.dispersion},
             "validation_m": {v: {k: e.value for k, e in d.items()} for v, d in res.validation.items()}}
     write_profile(args.out, {**data.base_profile, **space.fixed, **res.transferred}, data.sensor, meta,
-                  external=space.external)
+                  external=space.external, sequence=args.sequence, sign_key=args.sign_key)
     print(f"transferred profile written to {args.out}")
     if args.report:
         args.report.mkdir(parents=True, exist_ok=True)
