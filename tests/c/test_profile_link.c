@@ -488,6 +488,18 @@ static void test_isotp_drops_out_of_order_frames_and_times_out(void **state)
     assert_int_equal(rs_isotp_poll(&a, 100 + 999999), RS_OK);
     assert_int_equal(rs_isotp_poll(&a, 100 + 1000001), RS_ERR_TIMEOUT);
     assert_int_equal(a.tx_state, RS_ISOTP_TX_IDLE);
+    /* ... unless a newer answer replaces it: abort, and the new First Frame goes out at once */
+    memset(&ab, 0, sizeof ab);
+    ab.fail_at = -1;
+    assert_int_equal(rs_isotp_send(&a, msg, sizeof msg, 150), RS_OK);
+    assert_int_equal(rs_isotp_send(&a, msg, sizeof msg, 160), RS_ERR_STATE);
+    rs_isotp_abort_tx(&a);
+    rs_isotp_abort_tx(&a); /* idle: nothing to count */
+    assert_int_equal(a.stats.tx_aborted, 1);
+    assert_int_equal(rs_isotp_send(&a, msg, sizeof msg, 160), RS_OK);
+    assert_int_equal(ab.count, 2u);
+    assert_memory_equal(ab.data[1], ab.data[0], 8); /* the same FF again */
+    rs_isotp_abort_tx(&a);
     /* the receiver too */
     assert_int_equal(rs_isotp_on_frame(&b, ab.id[0], ab.data[0], 8, 200, pdu, sizeof pdu), 0);
     assert_int_equal(b.rx_active, 1);

@@ -42,6 +42,7 @@ typedef struct rs_isotp_stats {
     uint64_t emit_errors;
     uint64_t pdus_in;
     uint64_t pdus_out;
+    uint64_t tx_aborted; /* transmissions dropped by rs_isotp_abort_tx */
 } rs_isotp_stats_t;
 
 typedef enum rs_isotp_tx_state { RS_ISOTP_TX_IDLE = 0, RS_ISOTP_TX_WAIT_FC = 1, RS_ISOTP_TX_SENDING = 2 } rs_isotp_tx_state_t;
@@ -85,6 +86,13 @@ rs_status_t rs_isotp_send(rs_isotp_t *t, const uint8_t *pdu, size_t len, uint64_
 /* Sends the consecutive frames now allowed by flow control and STmin, and expires timeouts.
  * Call it whenever time passes. Returns RS_OK, or RS_ERR_TIMEOUT once when a transfer expired. */
 rs_status_t rs_isotp_poll(rs_isotp_t *t, uint64_t now_us);
+
+/* Drops the transmission in progress, if any (counted in tx_aborted), so the next rs_isotp_send
+ * starts at once; the peer sees the new First or Single Frame and drops its partial reception.
+ * For a request/response server: a resent request means the peer gave up on the answer in
+ * progress (its flow control or a frame was lost), and the new answer is the one it waits for,
+ * not one second of N_Bs later. O(1). */
+void rs_isotp_abort_tx(rs_isotp_t *t);
 
 #ifdef __cplusplus
 }

@@ -119,6 +119,9 @@ static rs_status_t respond(rs_ctl_port_t *p, const uint8_t *req, size_t len, rs_
     if (p->framing == RS_CTL_DATAGRAM) {
         return write_all(p, rsp, (size_t)n);
     }
+    /* A request while an answer is still going out is a resend: the host lost that answer's flow
+     * control or a frame, and waits for this one. */
+    rs_isotp_abort_tx(&p->isotp);
     rs_status_t st = rs_isotp_send(&p->isotp, rsp, (size_t)n, now);
     if (st == RS_OK) {
         (void)rs_isotp_poll(&p->isotp, now);

@@ -238,3 +238,12 @@ rs_status_t rs_isotp_poll(rs_isotp_t *t, uint64_t now_us)
     }
     return result;
 }
+
+void rs_isotp_abort_tx(rs_isotp_t *t)
+{
+    RS_ASSERT(t != NULL);
+    if (t->tx_state != RS_ISOTP_TX_IDLE) {
+        t->tx_state = RS_ISOTP_TX_IDLE;
+        t->stats.tx_aborted++;
+    }
+}

@@ -187,6 +187,10 @@ class LinkClient:
         self.token = 0
         self.resends = 0
         self.log = log or (lambda _msg: None)
+        # Over CAN a message has no CRC of its own (the bus's CRC guards each frame), so a frame
+        # corrupted past it reaches the other side: answers that only a corrupted request or
+        # response explains are then resent like lost ones, and answers are cross-checked.
+        self.lossy = not getattr(channel, "checks_integrity", True)
 
     def request(self, typ: int, body: bytes = b"") -> bytes:
         self.token = (self.token + 1) & 0xFF
@@ -205,14 +209,29 @@ class LinkClient:
                     continue  # a late answer to an earlier attempt
                 if rsp[0] == NACK and len(rsp) >= 6:
                     req, code, detail = rsp[2], rsp[3], struct.unpack_from("<H", rsp, 4)[0]
-                    raise NackError(req, code, detail, _key_name(detail))
+                    last = NackError(req, code, detail, _key_name(detail))
+                    if self.lossy and (req != typ or code == 1) and attempt < self.retries:
+                        break  # BAD_REQUEST, or a NACK of another request: a corrupted message
+                    raise last
                 if rsp[0] == typ | RESPONSE:
                     return rsp[2:]
+                if self.lossy and attempt < self.retries:
+                    break
                 raise LinkError(f"unexpected response type 0x{rsp[0]:02x} to request 0x{typ:02x}")
         raise LinkError(f"no answer from the device after {self.retries + 1} attempts "
                         f"({self.timeout_s:.2f} s each): is it running and is the link URL right?")
 
     def info(self) -> DeviceInfo:
+        """INFO; on a lossy link, asked until two answers agree (the sequence and sensor id steer a push)."""
+        got = self._info()
+        for _ in range(3 if self.lossy else 0):
+            again = self._info()
+            if again == got:
+                break
+            got = again
+        return got
+
+    def _info(self) -> DeviceInfo:
         b = self.request(INFO)
         if len(b) < 24:
             raise LinkError(f"INFO response of {len(b)} bytes is too short")
@@ -240,6 +259,16 @@ class LinkClient:
         return seq, bool(stored)
 
     def get_profile(self) -> bytes:
+        """The running profile; read again (up to 5 times) while its own CRC-32 does not match, which
+        only a corrupted GET answer explains."""
+        for _ in range(5):
+            blob = self._get_profile()
+            if len(blob) < 8 or zlib.crc32(blob[:-4]) == struct.unpack("<I", blob[-4:])[0]:
+                return blob
+            self.log("GET returned a profile with a bad CRC, reading it again")
+        return blob
+
+    def _get_profile(self) -> bytes:
         out = bytearray()
         total = None
         while total is None or len(out) < total:
@@ -295,8 +324,9 @@ def push(client: LinkClient, profile: pformat.Profile, verify: bool = False,
         raise pformat.ProfileError("RS_ERR_CAPACITY", f"profile of {len(blob)} bytes exceeds the device's "
                                                       f"{info.max_profile_bytes}")
     sent = blob + signer(blob) if signer is not None else blob
-    client.put_profile(sent, chunk=min(128, info.max_chunk))
-    got_seq, stored = client.commit(sent)
+    got_seq, stored = _transfer(client, sent, seq, min(128, info.max_chunk))
+    # "already running" after a COMMIT whose first answer was lost: an earlier attempt stored it
+    stored = stored or info.running_crc != struct.unpack("<I", blob[-4:])[0]
     if verify:
         back = client.get_profile()
         wrong = pformat.mismatches(profile.params, pformat.decode(back, expected_sensor=info.sensor_id))
@@ -305,3 +335,27 @@ def push(client: LinkClient, profile: pformat.Profile, verify: bool = False,
         if back != blob:
             raise LinkError("verify failed: the device's running profile differs from the one pushed")
     return got_seq, stored
+
+
+# NACKs that say the device holds other bytes than were sent: the transfer is sent again.
+_RESEND_TRANSFER = ("TRANSFER_CRC", "INCOMPLETE")
+
+
+def _transfer(client: LinkClient, sent: bytes, seq: int, chunk: int, attempts: int = 3) -> tuple[int, bool]:
+    """PUT every chunk, then COMMIT; the whole transfer again when the device's staged bytes differ
+    from the ones sent, and (lossy links) the COMMIT again when its answer names another sequence."""
+    for attempt in range(attempts):
+        client.put_profile(sent, chunk=chunk)
+        try:
+            got_seq, stored = client.commit(sent)
+            for _ in range(3 if client.lossy else 0):
+                if got_seq == seq:
+                    break
+                again, stored_again = client.commit(sent)  # idempotent: stored 0 once it ran
+                got_seq, stored = again, stored or stored_again
+            return got_seq, stored
+        except NackError as exc:
+            if exc.name not in _RESEND_TRANSFER or attempt == attempts - 1:
+                raise
+            client.log(f"COMMIT refused {exc.name}: sending the transfer again")
+    raise AssertionError("unreachable")

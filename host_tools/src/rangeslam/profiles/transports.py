@@ -112,6 +112,8 @@ class CanChannel:
     """Messages as ISO-TP PDUs (can-isotp) on a python-can bus: normal addressing, frames padded to 8
     bytes with 0xCC and no flow-control limits, as drivers/src/link/isotp.c expects and answers."""
 
+    checks_integrity = False  # ISO-TP PDUs carry no CRC: LinkClient cross-checks answers
+
     def __init__(self, bus, tx_id: int, rx_id: int) -> None:
         import isotp
 
@@ -127,7 +129,11 @@ class CanChannel:
 
         try:
             self.stack.send(msg, send_timeout=2.0)
-        except (isotp.BlockingSendFailure, ValueError) as exc:
+        except isotp.BlockingSendFailure:
+            # The device's flow control was lost (or it is off the bus): a lost message, which the
+            # client resends after its timeout like any other.
+            return
+        except ValueError as exc:
             raise LinkError(f"CAN: ISO-TP send failed: {exc}") from None
 
     def recv(self, timeout_s: float) -> bytes | None:
