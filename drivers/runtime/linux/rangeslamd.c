@@ -301,6 +301,7 @@ static int run_transport(runtime_t *rt, const char *url)
         return die(url, st);
     }
     uint8_t buf[4096];
+    uint64_t bytes = 0;
     while (!g_stop && !scans_done(rt)) {
         uint64_t stamp = 0;
         rs_status_t n = rs_transport_read(&t, buf, sizeof buf, 5, &stamp);
@@ -308,6 +309,7 @@ static int run_transport(runtime_t *rt, const char *url)
             break;
         }
         if (n > 0) {
+            bytes += (uint64_t)n;
             feed_bytes(rt, buf, (size_t)n, stamp);
             maybe_wait_for_profile(rt);
         } else if (n != RS_ERR_TIMEOUT) {
@@ -317,6 +319,11 @@ static int run_transport(runtime_t *rt, const char *url)
         serve(rt, 0);
     }
     rs_transport_close(&t);
+    if (!g_stop && rt->scans == 0) { /* an empty, damaged or foreign stream is an input error, not a run */
+        fprintf(stderr, "rangeslamd: %s: the stream ended after %llu bytes without one %s scan (empty, damaged, "
+                        "or not a capture of this sensor)\n", url, (unsigned long long)bytes, RS_BOARD_SENSOR_PROTOCOL);
+        return 1;
+    }
     return 0;
 }
 
@@ -342,12 +349,21 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--control") == 0) o.control_url = v;
         else if (strcmp(a, "--state-dir") == 0) o.state_dir = v;
         else if (strcmp(a, "--map-out") == 0) o.map_out = v;
-        else if (strcmp(a, "--wait-profile-at") == 0) o.wait_at = strtol(v, NULL, 10);
-        else if (strcmp(a, "--wait-timeout-ms") == 0) o.wait_timeout_ms = strtol(v, NULL, 10);
-        else if (strcmp(a, "--grace-ms") == 0) o.grace_ms = strtol(v, NULL, 10);
-        else if (strcmp(a, "--max-scans") == 0) o.max_scans = strtol(v, NULL, 10);
-        else if (strcmp(a, "--status-every") == 0) o.status_every = strtol(v, NULL, 10);
-        else {
+        else if (strcmp(a, "--wait-profile-at") == 0 || strcmp(a, "--wait-timeout-ms") == 0 ||
+                 strcmp(a, "--grace-ms") == 0 || strcmp(a, "--max-scans") == 0 ||
+                 strcmp(a, "--status-every") == 0) {
+            char *end = NULL;
+            long n = strtol(v, &end, 10);
+            if (end == v || *end != '\0' || n < 0) {
+                fprintf(stderr, "rangeslamd: %s expects a whole number of 0 or more, got '%s'\n", a, v);
+                return 2;
+            }
+            if (strcmp(a, "--wait-profile-at") == 0) o.wait_at = n;
+            else if (strcmp(a, "--wait-timeout-ms") == 0) o.wait_timeout_ms = n;
+            else if (strcmp(a, "--grace-ms") == 0) o.grace_ms = n;
+            else if (strcmp(a, "--max-scans") == 0) o.max_scans = n;
+            else o.status_every = n;
+        } else {
             fprintf(stderr, "rangeslamd: unknown option %s\n%s", a, k_usage);
             return 2;
         }

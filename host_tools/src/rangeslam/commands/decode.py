@@ -35,13 +35,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if "://" not in args.input and not Path(args.input).is_file():
-        raise InputError(f"capture {args.input} does not exist")
+        what = "is a directory, not a capture" if Path(args.input).is_dir() else "does not exist"
+        raise InputError(f"capture {args.input} {what}")
+    if not args.max_range > 0:
+        raise InputError(f"--max-range must be a positive distance in metres, got {args.max_range}")
     cmd = ["--sensor", args.sensor, "--json", "--max-range", str(args.max_range), args.input]
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         cmd[0:0] = ["--out", args.out]
     proc = run_driver_tool("rs_decode", cmd)
     stats = json.loads(proc.stdout)
+    if stats["scans"] == 0:
+        raise InputError(f"{args.input}: no {args.sensor} scan in it ({stats['units']} units, "
+                         f"{stats['bytes_skipped']} bytes skipped): another sensor's traffic, or not a capture?")
     if args.json:
         print(json.dumps(stats, indent=2))
     else:

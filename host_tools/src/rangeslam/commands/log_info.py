@@ -98,7 +98,9 @@ def report(info: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     if not Path(args.log).is_file():
-        raise InputError(f"log {args.log} does not exist")
+        raise InputError(f"log {args.log} " + ("is a directory" if Path(args.log).is_dir() else "does not exist"))
+    if args.declared_max_range is not None and not (args.declared_max_range > 0 or args.declared_max_range == -1):
+        raise InputError(f"--declared-max-range must be positive (or -1: none), got {args.declared_max_range}")
     info = log_info(args.log, args.format, args.declared_max_range)
     print(report(info))
     if args.json:

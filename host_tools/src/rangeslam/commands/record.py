@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
+from ..errors import InputError
 from ._drivers_common import SENSORS, run_driver_tool, sensor_arg
 
 EPILOG = """examples:
@@ -32,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.seconds is not None and not args.seconds > 0:
+        raise InputError(f"--seconds must be positive, got {args.seconds}")
+    if args.max_bytes is not None and args.max_bytes <= 0:
+        raise InputError(f"--max-bytes must be positive, got {args.max_bytes}")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     cmd = ["--link", args.link, "--out", args.out]
     if args.sensor:
@@ -41,5 +47,8 @@ def run(args: argparse.Namespace) -> int:
     if args.max_bytes:
         cmd += ["--max-bytes", str(args.max_bytes)]
     proc = run_driver_tool("rs_record", cmd)
+    if re.search(r"\b0 records\b", proc.stderr):
+        raise InputError(f"{args.link}: nothing arrived (an empty, damaged or foreign capture, or a silent "
+                         "device); nothing recorded")
     print(proc.stderr.strip())
     return 0

@@ -60,7 +60,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if not Path(args.log).is_file():
-        raise InputError(f"log {args.log} does not exist")
+        raise InputError(f"log {args.log} " + ("is a directory" if Path(args.log).is_dir() else "does not exist"))
+    if args.resolution is not None and not args.resolution > 0:
+        raise InputError(f"--resolution must be a positive cell size in metres, got {args.resolution}")
+    if args.declared_max_range is not None and not (args.declared_max_range > 0 or args.declared_max_range == -1):
+        raise InputError(f"--declared-max-range must be positive (or -1: none), got {args.declared_max_range}")
     params = load_parameters(args.profile) if args.profile else {}
     for item in args.set:
         key, sep, value = item.partition("=")

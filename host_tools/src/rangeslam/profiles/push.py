@@ -51,6 +51,10 @@ def _link_args(ap: argparse.ArgumentParser) -> None:
 
 
 def _client(args: argparse.Namespace):
+    if not args.timeout > 0:
+        raise RangeslamError(f"--timeout must be a positive number of seconds, got {args.timeout}")
+    if args.retries < 0:
+        raise RangeslamError(f"--retries must be 0 or more, got {args.retries}")
     ch = open_link(args.link)
     log = (lambda m: print(f"  {m}", file=sys.stderr)) if args.verbose else None
     return ch, LinkClient(ch, timeout_s=args.timeout, retries=args.retries, log=log)

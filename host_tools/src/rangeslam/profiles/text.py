@@ -175,11 +175,33 @@ def shipped() -> dict[str, Path]:
     return {p.stem: p for p in sorted(PROFILES_DIR.glob("*.yaml"))}
 
 
+def yaml_problem(p: Path, exc: yaml.YAMLError) -> str:
+    """One line for a YAML error: where and what."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+    what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"{p}: not valid YAML{where}: {what}"
+
+
+def read_text_input(p: Path, what: str) -> str:
+    """A user's text file, or an InputError that names the problem (a directory, binary data)."""
+    if p.is_dir():
+        raise InputError(f"{what} {p} is a directory, not a file")
+    try:
+        return p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{what} {p} is not text (binary data: the wrong file?)") from None
+    except OSError as exc:
+        raise InputError(f"{what} {p}: cannot read: {exc.strerror}") from None
+
+
 def resolve(path: str | Path) -> Path:
     """A path, or a bare name of a shipped profile."""
     p = Path(path)
     if not p.exists() and not p.suffix and p.name in shipped():
         return shipped()[p.name]
+    if p.is_dir():
+        raise InputError(f"profile {path} is a directory, not a file")
     if not p.is_file():
         raise InputError(f"profile {path} not found (shipped profiles: {', '.join(shipped())})")
     return p
@@ -189,7 +211,7 @@ def read_profile(path: str | Path, *, external_ok: bool = False, check_keys: boo
     """Reads a profile file (YAML in any layout, or a board.toml's [profile]), or a shipped one by
     name; external_ok and check_keys as for from_mapping."""
     p = resolve(path)
-    text = p.read_text(encoding="utf-8")
+    text = read_text_input(p, "profile")
     if p.suffix == ".toml":
         import tomllib  # Python 3.11+; only board files need it
 
@@ -200,7 +222,7 @@ def read_profile(path: str | Path, *, external_ok: bool = False, check_keys: boo
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise InputError(f"{p}: not valid YAML: {exc}") from None
+        raise InputError(yaml_problem(p, exc)) from None
     return from_mapping(doc, str(p), external_ok=external_ok, check_keys=check_keys)
 
 

@@ -315,8 +315,10 @@ def load_space(path: str | Path) -> SearchSpace:
     if not p.exists():
         shipped = ", ".join(sorted(q.stem for q in SPACES_DIR.glob("*.yaml")))
         raise InputError(f"search space {path} not found (shipped spaces: {shipped})")
+    from ..profiles.text import read_text_input, yaml_problem
+
     try:
-        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
+        doc = yaml.safe_load(read_text_input(p, "search space"))
     except yaml.YAMLError as exc:
-        raise InputError(f"{p}: not valid YAML: {exc}") from exc
+        raise InputError(yaml_problem(p, exc)) from None
     return space_from_mapping(doc, str(p))
