@@ -84,7 +84,10 @@ def _probe(source: str, max_range: float, skip: str | None = None) -> list[tuple
 
 def run(args: argparse.Namespace) -> int:
     if "://" not in args.input and not Path(args.input).is_file():
-        raise InputError(f"capture {args.input} does not exist")
+        what = "is a directory, not a capture" if Path(args.input).is_dir() else "does not exist"
+        raise InputError(f"capture {args.input} {what}")
+    if not args.max_range > 0:
+        raise InputError(f"--max-range must be a positive distance in metres, got {args.max_range}")
     fmt = input_format(args.input)
     kind = FORMAT_NAMES.get(fmt, f"{fmt}:// input")
     sensor = args.sensor

@@ -95,11 +95,15 @@ def run(args: argparse.Namespace) -> int:
     # raw://FILE[?baud=..]: a serial port's bare bytes (docs/formats/capture.md)
     log_file = args.log[len("raw://"):].split("?", 1)[0] if args.log.startswith("raw://") else args.log
     if not Path(log_file).is_file():
-        raise InputError(f"log {log_file} does not exist")
+        raise InputError(f"log {log_file} " + ("is a directory" if Path(log_file).is_dir() else "does not exist"))
     if args.pace is not None and not (args.pace >= 0.0):
         raise InputError(f"--pace must be 0 (as fast as possible) or a positive speed factor, got {args.pace}")
     if args.live is not None and not (0 <= args.live <= 65535):
         raise InputError(f"--live: {args.live} is not a TCP port (0: any free one)")
+    if args.resolution is not None and not args.resolution > 0:
+        raise InputError(f"--resolution must be a positive cell size in metres, got {args.resolution}")
+    if args.declared_max_range is not None and not (args.declared_max_range > 0 or args.declared_max_range == -1):
+        raise InputError(f"--declared-max-range must be positive (or -1: none), got {args.declared_max_range}")
     params = load_parameters(args.profile) if args.profile else {}
     for item in args.set:
         key, sep, value = item.partition("=")
