@@ -44,7 +44,7 @@ static const rs_config_key_t k_keys[] = {
     F32(46, "ceres_scan_matcher.rotation_weight", local.rotation_weight, 0.0, 1e6, 40.0, "refinement: pull toward the search result"),
     U32(47, "ceres_scan_matcher.max_num_iterations", local.max_num_iterations, 0, 200, 20, "refinement iterations"),
     U32(48, "ceres_scan_matcher.translation_anchor", local.translation_anchor, 0, 1, 1, "refinement's translation prior: 0 search result, 1 motion prediction"),
-    U32(49, "real_time_correlative_scan_matcher.field_cells_side", local.field_cells_side, 32, 4096, 512, "capacity: side of the likelihood field (cells)"),
+    U32(49, "real_time_correlative_scan_matcher.field_cells_side", local.field_cells_side, 32, 4096, 512, "capacity: side of the likelihood field (cells), at most submaps.max_cells_side"),
     F32(50, "constraint_builder.sampling_ratio", constraint_builder.sampling_ratio, 0.0, 1.0, 0.3, "fraction of nodes tried for loop closure"),
     F32(51, "constraint_builder.max_constraint_distance", constraint_builder.max_constraint_distance_m, 0.0, 1000.0, 15.0, "submaps farther than this are not searched (m)"),
     F32(52, "constraint_builder.min_score", constraint_builder.min_score, 0.1, 0.99, 0.65, "loop-closure acceptance score"),
@@ -112,6 +112,7 @@ static const rs_config_key_t k_keys[] = {
     F32(139, "health.disputed_rate_suspect", health.disputed_rate_suspect, 0.0, 1.0, 0.15, "health: suspect above this fraction of matches refused by the gate or switched off"),
     F32(140, "health.disputed_rate_broken", health.disputed_rate_broken, 0.0, 1.0, 0.3, "health: broken above this fraction of matches refused by the gate or switched off"),
     U32(141, "health.loop_count_suspect", health.loop_count_suspect, 0, 1000000, 5, "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
+    U32(142, "real_time_correlative_scan_matcher.sparse_recent_scans", local.sparse_recent_scans, 0, 256, 10, "a scan whose predicted step exceeds the local search window is searched on the likelihood field of the last K nodes and refined toward the search result, 0 = off"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

@@ -159,13 +159,14 @@ static rs_pgsolve_config_t solver_config(const rs_config_t *cfg)
 }
 
 /* The likelihood field, its max stack (deep enough that a few root boxes cover the linear window)
- * and the Gaussian stamp; nothing when the local search reads the submap. */
+ * and the Gaussian stamp; nothing when the local search always reads the submap. */
 static rs_status_t carve_field(rs_graph_t *g, const rs_config_t *cfg, rs_arena_t *a)
 {
     const rs_local_matcher_config_t *lm = &cfg->local;
-    if (lm->recent_scans == 0) return RS_OK;
+    if (lm->recent_scans == 0 && lm->sparse_recent_scans == 0) return RS_OK;
     const float res = cfg->submaps.resolution_m;
-    const uint32_t side = lm->field_cells_side;
+    /* No wider than the submap: the field holds the last few scans around one pose. */
+    const uint32_t side = lm->field_cells_side < cfg->submaps.max_cells_side ? lm->field_cells_side : cfg->submaps.max_cells_side;
     const uint32_t levels = rs_bnb_top_level(lm->linear_search_window_m, res, RS_GRID8_MAX_LEVELS);
     g->field_levels = levels;
     g->field.width = g->field.height = side;
@@ -759,12 +760,11 @@ static rs_status_t optimize(rs_graph_t *g, uint32_t iterations)
 /* ---------------------------------------------------------------------------------------------
  * Scans */
 
-/* Stamps the last recent_scans nodes, at their local poses, into the field centred on `centre`:
- * each point spreads a Gaussian (max, not sum, so dense walls do not outweigh sparse ones). */
-static void render_field(rs_graph_t *g, rs_pose2_t centre)
+/* Stamps the last k nodes, at their local poses, into the field centred on `centre`: each point
+ * spreads a Gaussian (max, not sum, so dense walls do not outweigh sparse ones). */
+static void render_field(rs_graph_t *g, rs_pose2_t centre, uint32_t k)
 {
     clear_centred(&g->field, centre);
-    const uint32_t k = g->cfg.local.recent_scans;
     const uint32_t first = g->num_nodes > k ? g->num_nodes - k : 0;
     for (uint32_t ni = first; ni < g->num_nodes; ++ni) {
         stamp_node(g, &g->nodes[ni], g->nodes[ni].local_pose, &g->field, g->kernel, g->kernel_radius);
@@ -787,6 +787,16 @@ static rs_pose2_t predict(const rs_graph_t *g, const rs_frontend_input_t *in)
         return rs_pose_compose(g->last_local, step);
     }
     return g->last_local;
+}
+
+/* A sparse step (see rs_local_matcher_config_t.sparse_recent_scans): the motion predicted since the
+ * last scan is larger than the local search window on either axis. */
+static int sparse_step(const rs_graph_t *g, rs_pose2_t predicted)
+{
+    const rs_local_matcher_config_t *lm = &g->cfg.local;
+    if (lm->sparse_recent_scans == 0 || !g->have_last) return 0;
+    rs_pose2_t d = rs_pose_between(g->last_local, predicted);
+    return hypot(d.x_m, d.y_m) > lm->linear_search_window_m || fabs(d.yaw_rad) > lm->angular_search_window_rad;
 }
 
 static int motion_exceeds(const rs_graph_t *g, const rs_frontend_input_t *in, rs_pose2_t pose)
@@ -831,8 +841,10 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
     if (os >= 0 && g->slots[os].num_inserted > 0) {
         const rs_grid_t *gr = &g->active[os];
         const rs_local_matcher_config_t *lm = &c->local;
-        if (lm->recent_scans > 0 && g->num_nodes > 0) {
-            render_field(g, pose);
+        const int sparse = sparse_step(g, predicted);
+        const uint32_t recent = lm->recent_scans > 0 ? lm->recent_scans : (sparse ? lm->sparse_recent_scans : 0u);
+        if (recent > 0 && g->num_nodes > 0) {
+            render_field(g, pose, recent);
             rs_bnb_result_t r = rs_field_match(&g->field, g->field_stack, g->field_levels, in->points, n, pose,
                                                lm->linear_search_window_m, lm->angular_search_window_rad,
                                                lm->field_angular_step_rad, lm->translation_delta_cost_weight,
@@ -847,9 +859,10 @@ rs_status_t rs_graph_add(rs_graph_t *g, const rs_frontend_input_t *in, rs_scan_r
                                   lm->max_num_iterations};
         /* Translation prior: toward the motion prediction (Cartographer; good odometry wins where
          * the scan is degenerate, e.g. along a corridor) or toward the search result (odometry
-         * too poor to trust, as in the public Radish logs). */
+         * too poor to trust, as in the public Radish logs; on a sparse step the prediction has
+         * drifted over the whole step, so the search result). */
         rs_pose2_t anchor = pose;
-        if (lm->translation_anchor == RS_ANCHOR_PREDICTION) {
+        if (lm->translation_anchor == RS_ANCHOR_PREDICTION && !sparse) {
             anchor.x_m = predicted.x_m;
             anchor.y_m = predicted.y_m;
         }

@@ -269,20 +269,30 @@ static void test_public_log_settings_survive_odometry_heading_jumps(void **state
     inject_heading_jumps(bad, RUN_SCANS, at, 3, 0.45); /* 26 degrees, beyond the submap search's 17 */
     rs_config_t cfg;
     field_config(&cfg);
-    run_t r, plain;
+    run_t r, dflt, plain;
     run_all(&r, &cfg, bad, RUN_SCANS);
     double rmse, worst;
     node_ate(r.slam, bad, &rmse, &worst);
-    synth_small_config(&cfg); /* the defaults: narrow windows, odometry edges trusted */
+    /* The defaults: narrow windows on the submap, but a jump wider than the window is a sparse
+     * step, searched on the field of the last nodes. */
+    synth_small_config(&cfg);
+    run_all(&dflt, &cfg, bad, RUN_SCANS);
+    double rmse_dflt, worst_dflt;
+    node_ate(dflt.slam, bad, &rmse_dflt, &worst_dflt);
+    cfg.local.sparse_recent_scans = 0; /* every scan on the submap */
     run_all(&plain, &cfg, bad, RUN_SCANS);
     double rmse_plain, worst_plain;
     node_ate(plain.slam, bad, &rmse_plain, &worst_plain);
-    print_message("heading jumps: field search ATE %.4f m (max %.4f), defaults %.4f m (max %.4f)\n", rmse,
-                  worst, rmse_plain, worst_plain);
+    print_message("heading jumps: field search ATE %.4f m (max %.4f), defaults %.4f m (max %.4f), "
+                  "submap only %.4f m (max %.4f)\n", rmse, worst, rmse_dflt, worst_dflt, rmse_plain, worst_plain);
     assert_true(rmse < 0.06);
     assert_true(worst < 0.15);
+    assert_true(rmse_dflt < 0.06);
+    assert_true(worst_dflt < 0.15);
     assert_true(rmse_plain > 3.0 * rmse); /* the jumps are a real test, not a free pass */
+    assert_true(rmse_plain > 3.0 * rmse_dflt);
     __real_free(plain.arena);
+    __real_free(dflt.arena);
     __real_free(r.arena);
     __real_free(bad);
 }

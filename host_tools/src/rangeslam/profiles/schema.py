@@ -89,7 +89,7 @@ KEYS: tuple[Key, ...] = (
     Key(48, "ceres_scan_matcher.translation_anchor", "u32", 0, 1, 1,
         "refinement's translation prior: 0 search result, 1 motion prediction"),
     Key(49, "real_time_correlative_scan_matcher.field_cells_side", "u32", 32, 4096, 512,
-        "capacity: side of the likelihood field (cells)"),
+        "capacity: side of the likelihood field (cells), at most submaps.max_cells_side"),
     Key(50, "constraint_builder.sampling_ratio", "f32", 0, 1, 0.29999999999999999,
         "fraction of nodes tried for loop closure"),
     Key(51, "constraint_builder.max_constraint_distance", "f32", 0, 1000, 15,
@@ -224,6 +224,8 @@ KEYS: tuple[Key, ...] = (
         "health: broken above this fraction of matches refused by the gate or switched off"),
     Key(141, "health.loop_count_suspect", "u32", 0, 1000000, 5,
         "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
+    Key(142, "real_time_correlative_scan_matcher.sparse_recent_scans", "u32", 0, 256, 10,
+        "a scan whose predicted step exceeds the local search window is searched on the likelihood field of the last K nodes and refined toward the search result, 0 = off"),
 )
 
 SENSORS: dict[str, int] = {
