@@ -112,7 +112,9 @@ static const rs_config_key_t k_keys[] = {
     F32(139, "health.disputed_rate_suspect", health.disputed_rate_suspect, 0.0, 1.0, 0.15, "health: suspect above this fraction of matches refused by the gate or switched off"),
     F32(140, "health.disputed_rate_broken", health.disputed_rate_broken, 0.0, 1.0, 0.3, "health: broken above this fraction of matches refused by the gate or switched off"),
     U32(141, "health.loop_count_suspect", health.loop_count_suspect, 0, 1000000, 5, "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
-    U32(142, "real_time_correlative_scan_matcher.sparse_recent_scans", local.sparse_recent_scans, 0, 256, 10, "a scan whose predicted step exceeds the local search window is searched on the likelihood field of the last K nodes and refined toward the search result, 0 = off"),
+    U32(142, "real_time_correlative_scan_matcher.sparse_recent_scans", local.sparse_recent_scans, 0, 256, 10, "a scan whose predicted step exceeds sparse_step_translation or sparse_step_rotation is searched on the likelihood field of the last K nodes and refined toward the search result, 0 = off"),
+    F32(143, "real_time_correlative_scan_matcher.sparse_step_translation", local.sparse_step_translation_m, 0.0, 100.0, 0.3, "a predicted step longer than this since the last scan is a sparse step (m)"),
+    F32(144, "real_time_correlative_scan_matcher.sparse_step_rotation", local.sparse_step_rotation_rad, 0.0, 6.3, 0.3, "a predicted step turning more than this since the last scan is a sparse step (rad)"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

@@ -790,13 +790,13 @@ static rs_pose2_t predict(const rs_graph_t *g, const rs_frontend_input_t *in)
 }
 
 /* A sparse step (see rs_local_matcher_config_t.sparse_recent_scans): the motion predicted since the
- * last scan is larger than the local search window on either axis. */
+ * last scan is longer or turns more than the sparse-step thresholds. */
 static int sparse_step(const rs_graph_t *g, rs_pose2_t predicted)
 {
     const rs_local_matcher_config_t *lm = &g->cfg.local;
     if (lm->sparse_recent_scans == 0 || !g->have_last) return 0;
     rs_pose2_t d = rs_pose_between(g->last_local, predicted);
-    return hypot(d.x_m, d.y_m) > lm->linear_search_window_m || fabs(d.yaw_rad) > lm->angular_search_window_rad;
+    return hypot(d.x_m, d.y_m) > lm->sparse_step_translation_m || fabs(d.yaw_rad) > lm->sparse_step_rotation_rad;
 }
 
 static int motion_exceeds(const rs_graph_t *g, const rs_frontend_input_t *in, rs_pose2_t pose)

@@ -43,10 +43,11 @@ def test_strict_fails_a_run_whose_local_matching_is_lost(tmp_path):
     seattle = shared_data() / "radish" / "seattle-noisy.log.gz"
     if not seattle.exists():
         pytest.skip("no shared Radish logs")
-    # The logs' profile with the local search on the submap: scans are lost at the heading jumps
-    # (ATE 14 m); the graph disputes the closures it finds.
+    # The logs' profile with the local search on the submap for every scan (no sparse-step rule
+    # either): scans are lost at the heading jumps (ATE 14 m); the graph disputes the closures it finds.
     args = ["--log", str(seattle), "--profile", "radish-sick-lms", "--map-out", str(tmp_path / "m.pgm"),
-            "--set", "real_time_correlative_scan_matcher.recent_scans=0"]
+            "--set", "real_time_correlative_scan_matcher.recent_scans=0",
+            "--set", "real_time_correlative_scan_matcher.sparse_recent_scans=0"]
     p = _run(*args)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "health         ok" not in p.stdout

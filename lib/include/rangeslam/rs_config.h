@@ -67,12 +67,15 @@ typedef struct rs_local_matcher_config {
     float field_sigma_m;
     float field_angular_step_rad;
     uint32_t field_cells_side;     /* capacity: side of the likelihood field (cells), at most the submap's */
-    /* Sparse steps: when the motion predicted since the last scan is larger than the search
-     * window (either axis), the prediction alone says little about where the scan is and the
-     * submap is stretched over metres of drift, so that scan is searched on the likelihood field of
-     * the last sparse_recent_scans nodes (when recent_scans is 0) and refined toward the search
-     * result, not the prediction. 0 = off (every scan as configured). */
+    /* Sparse steps: when the motion predicted since the last scan is longer than
+     * sparse_step_translation_m or turns more than sparse_step_rotation_rad, the prediction alone
+     * says little about where the scan is and the submap is stretched over metres of drift, so that
+     * scan is searched on the likelihood field of the last sparse_recent_scans nodes (when
+     * recent_scans is 0) and refined toward the search result, not the prediction.
+     * sparse_recent_scans 0 = off (every scan as configured). */
     uint32_t sparse_recent_scans;
+    float sparse_step_translation_m;
+    float sparse_step_rotation_rad;
 } rs_local_matcher_config_t;
 
 typedef enum rs_translation_anchor {

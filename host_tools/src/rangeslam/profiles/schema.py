@@ -225,7 +225,11 @@ KEYS: tuple[Key, ...] = (
     Key(141, "health.loop_count_suspect", "u32", 0, 1000000, 5,
         "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
     Key(142, "real_time_correlative_scan_matcher.sparse_recent_scans", "u32", 0, 256, 10,
-        "a scan whose predicted step exceeds the local search window is searched on the likelihood field of the last K nodes and refined toward the search result, 0 = off"),
+        "a scan whose predicted step exceeds sparse_step_translation or sparse_step_rotation is searched on the likelihood field of the last K nodes and refined toward the search result, 0 = off"),
+    Key(143, "real_time_correlative_scan_matcher.sparse_step_translation", "f32", 0, 100, 0.29999999999999999,
+        "a predicted step longer than this since the last scan is a sparse step (m)"),
+    Key(144, "real_time_correlative_scan_matcher.sparse_step_rotation", "f32", 0, 6.2999999999999998, 0.29999999999999999,
+        "a predicted step turning more than this since the last scan is a sparse step (rad)"),
 )
 
 SENSORS: dict[str, int] = {
