@@ -10,6 +10,9 @@ SHARED_DATA ?= $(abspath ../shared/data)
 PY := $(ROOT)/.venv/bin/python
 export RANGESLAM_ROOT := $(ROOT)
 export RANGESLAM_SHARED_DATA := $(SHARED_DATA)
+# The health ledger (rangeslam/benchmarks/ledger.py): every benchmark run with an ATE and a verdict.
+HEALTH_LEDGER ?= $(abspath $(BUILD)/bench/health-ledger.jsonl)
+export RANGESLAM_HEALTH_LEDGER := $(HEALTH_LEDGER)
 
 CC := gcc
 CXX := g++
@@ -36,6 +39,9 @@ include lib/lib.mk
 include host_tools/native/native.mk
 include tests/tests.mk
 -include $(sort $(wildcard mk/*.mk))
+
+# Last of the benchmarks: the health verdict against ATE over every run the others recorded.
+BENCH_TARGETS += bench-health
 
 APT_PACKAGES := build-essential pkg-config zlib1g-dev libcmocka-dev libeigen3-dev libceres-dev \
 	libusb-1.0-0-dev valgrind python3-venv $(APT_EXTRA)
@@ -79,8 +85,13 @@ demo: deps ## run SLAM on generated data, write a map picture and print its figu
 	@$(MAKE) --no-print-directory build
 	@$(PY) -m rangeslam.demo --out $(BUILD)/demo
 
-bench: deps ## benchmarks: speed, memory, accuracy, with baselines
+bench: deps ## benchmarks: speed, memory, accuracy, with baselines; ends with the health confusion table
+	@mkdir -p $(dir $(HEALTH_LEDGER)) && : > $(HEALTH_LEDGER)
 	@$(MAKE) --no-print-directory build $(BENCH_TARGETS)
+
+.PHONY: bench-health
+bench-health: .venv/.stamp ## health verdict x ATE class over the runs the benchmarks recorded (ledger), rule violations
+	@$(PY) -m rangeslam.benchmarks.ledger --ledger $(HEALTH_LEDGER) --json $(BUILD)/bench-health.json
 
 sanitize: ## build and run the C tests under ASan + UBSan
 	@$(MAKE) --no-print-directory BUILD=build/sanitize OPT="-O1 -g" \

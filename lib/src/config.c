@@ -112,6 +112,10 @@ static const rs_config_key_t k_keys[] = {
     F32(139, "health.disputed_rate_suspect", health.disputed_rate_suspect, 0.0, 1.0, 0.15, "health: suspect above this fraction of matches refused by the gate or switched off"),
     F32(140, "health.disputed_rate_broken", health.disputed_rate_broken, 0.0, 1.0, 0.3, "health: broken above this fraction of matches refused by the gate or switched off"),
     U32(141, "health.loop_count_suspect", health.loop_count_suspect, 0, 1000000, 5, "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
+    F32(142, "health.neff_collapse", health.neff_collapse, 0.0, 1.0, 0.1, "health (RBPF): a filter update whose effective sample size falls below this fraction of the particles is a collapse"),
+    F32(143, "health.neff_rate_suspect", health.neff_rate_suspect, 0.0, 1.0, 0.05, "health (RBPF): suspect above this fraction of collapsed updates"),
+    F32(144, "health.neff_rate_broken", health.neff_rate_broken, 0.0, 1.0, 0.2, "health (RBPF): broken above this fraction of collapsed updates"),
+    F32(145, "health.hector_low_score", health.hector_low_score, 0.0, 1.0, 0.5, "health (Hector): a scan whose mean occupancy at its matched points is below this counts as low-score (0.5 = unknown: the points lie where the map has seen free space)"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

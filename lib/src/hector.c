@@ -15,6 +15,7 @@
 #include "internal/frontend.h"
 #include "internal/lomap.h"
 #include "internal/math2d.h"
+#include "internal/step_evidence.h"
 
 #define HECTOR_MAX_LEVELS 6u
 #define LO_SCALE 256.0          /* int16 cell units per nat of log-odds */
@@ -39,6 +40,7 @@ struct rs_hector {
     uint32_t last_has_odom;
     rs_pose2_t map_update_pose;
     uint64_t points_outside;
+    rs_step_evidence_t evidence; /* health: low-score matches, odometry disagreement */
 };
 
 static int32_t logodds_units(float p)
@@ -82,6 +84,7 @@ static rs_status_t build(rs_hector_t **out, const rs_config_t *cfg, rs_arena_t *
     h.update.hit_ceiling = LO_HIT_CEILING;
     h.update.lo = -32767;
     h.update.hi = 32767;
+    rs_step_evidence_init(&h.evidence, cfg, cfg->health.hector_low_score);
     if (a->base != NULL) {
         *self = h;
     }
@@ -250,7 +253,9 @@ rs_status_t rs_hector_add(rs_hector_t *h, const rs_frontend_input_t *in, rs_scan
     to_world(pose, in->points, in->num_points, h->world);
     if (!first) {
         score = mean_occupancy(&h->maps[0], h->world, in->num_points);
+        rs_step_evidence_score(&h->evidence, score);
     }
+    rs_step_evidence_pose(&h->evidence, in->stamp_us, pose, in->has_odom, in->odom);
 
     rs_pose2_t moved = rs_pose_between(h->map_update_pose, pose);
     if (first || hypot(moved.x_m, moved.y_m) > h->hc.map_update_distance_m ||
@@ -321,4 +326,5 @@ void rs_hector_fill_stats(const rs_hector_t *h, rs_slam_stats_t *stats)
     }
     stats->nodes = h->num_nodes;
     stats->points_outside_submap = h->points_outside;
+    rs_step_evidence_fill(&h->evidence, stats);
 }

@@ -39,6 +39,7 @@
 #include "internal/math2d.h"
 #include "internal/rbpf.h"
 #include "internal/rng.h"
+#include "internal/step_evidence.h"
 #include "internal/tilemap.h"
 
 #define LO_HIT 4
@@ -137,6 +138,11 @@ struct rs_rbpf {
     uint32_t resamples;
     uint64_t points_outside;
     float last_score;
+    rs_step_evidence_t evidence; /* health: the tracked pose's steps against odometry, best scores */
+    float neff_collapse;         /* health.neff_collapse */
+    uint32_t updates;            /* filter updates after the first scan */
+    uint32_t neff_collapses;     /* ... whose Neff / N fell below neff_collapse */
+    double neff_min;
 };
 
 static rs_status_t build(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *a)
@@ -200,6 +206,9 @@ static rs_status_t build(rs_rbpf_t **out, const rs_config_t *cfg, rs_arena_t *a)
     f.update.lo = -127;
     f.update.hi = 127;
     f.neff = (double)f.n;
+    f.neff_min = (double)f.n;
+    rs_step_evidence_init(&f.evidence, cfg, cfg->health.low_score);
+    f.neff_collapse = cfg->health.neff_collapse;
     if (a->base != NULL) {
         rs_rng_seed(&f.rng, cfg->seed);
         *self = f;
@@ -859,6 +868,7 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
                         ? rs_pose_compose(mean_node(f, res->node_index), res->pose_in_node)
                         : f->track;
         res->match_score = f->last_score;
+        rs_step_evidence_pose(&f->evidence, in->stamp_us, f->track, in->has_odom, in->odom);
         return 0;
     }
     f->linear_m = 0.0;
@@ -888,13 +898,18 @@ rs_status_t rs_rbpf_add(rs_rbpf_t *f, const rs_frontend_input_t *in, rs_scan_res
             p->weight_sum += l;
         }
         f->neff = normalise(f);
+        f->updates++;
+        if (f->neff < f->neff_min) f->neff_min = f->neff;
+        if (f->neff < (double)f->neff_collapse * (double)f->n) f->neff_collapses++;
         if (f->neff < f->rc.resample_threshold * (double)f->n) {
             resample(f);
         }
         f->best = best_particle(f);
         f->track = f->p[f->best].pose;
         best_score = evaluate(f, &f->p[f->best].map, f->track, in->points, n, FIT_SCORE);
+        rs_step_evidence_score(&f->evidence, (float)(best_score / n));
     }
+    rs_step_evidence_pose(&f->evidence, in->stamp_us, f->track, in->has_odom, in->odom);
     const uint32_t idx = f->num_nodes++;
     f->stamps[idx] = in->stamp_us;
     insert_all(f, idx, in->points, n);
@@ -954,6 +969,10 @@ void rs_rbpf_fill_stats(const rs_rbpf_t *f, rs_slam_stats_t *stats)
     stats->points_outside_submap = f->points_outside;
     rs_rbpf_pool_counts(f, &stats->map_tiles, &stats->map_tiles_peak, &stats->particles_collapsed);
     stats->shared_history_nodes = f->shared_nodes;
+    rs_step_evidence_fill(&f->evidence, stats);
+    stats->filter_updates = f->updates;
+    stats->neff_collapses = f->neff_collapses;
+    stats->neff_min = (float)f->neff_min;
 }
 
 double rs_rbpf_neff(const rs_rbpf_t *f) { return f->neff; }

@@ -230,10 +230,14 @@ static void health_verdict(const rs_health_config_t *h, rs_slam_stats_t *st)
     uint32_t disputed = st->loop_closures_rejected + st->loop_closures_switched_off;
     double dis = (double)disputed / (matches > 10u ? matches : 10u);
     uint32_t gd = grade(dis, h->disputed_rate_suspect, h->disputed_rate_broken);
+    /* RBPF: updates whose effective sample size collapsed (one hypothesis left), over at least 20. */
+    double neff = st->filter_updates >= 20u ? (double)st->neff_collapses / st->filter_updates : 0.0;
+    uint32_t gp = grade(neff, h->neff_rate_suspect, h->neff_rate_broken);
     st->health_flags = (gs ? RS_HEALTH_LOW_SCORE : 0u) | (go ? RS_HEALTH_ODOMETRY : 0u) | (gl ? RS_HEALTH_LOOPS : 0u) |
-                       (gd ? RS_HEALTH_DISPUTED : 0u);
+                       (gd ? RS_HEALTH_DISPUTED : 0u) | (gp ? RS_HEALTH_PARTICLES : 0u);
     uint32_t worst = gl > gs ? gl : gs;
     if (go > worst) worst = go;
+    if (gp > worst) worst = gp;
     st->health = worst > gd ? worst : gd;
 }
 

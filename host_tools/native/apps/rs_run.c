@@ -415,6 +415,11 @@ static void print_health(const rs_slam_stats_t *s)
            (s->health_flags & RS_HEALTH_ODOMETRY) ? " [odometry disagrees]" : "",
            (s->health_flags & RS_HEALTH_DISPUTED) ? " [closures disputed]" : "", s->low_score_nodes, s->scored_nodes,
            s->odom_disagreements, s->odom_steps);
+    if (s->filter_updates > 0u) {
+        printf("particles      %s%u of %u updates with a collapsed effective sample size (smallest %.2f)\n",
+               (s->health_flags & RS_HEALTH_PARTICLES) ? "[collapsed] " : "", s->neff_collapses, s->filter_updates,
+               (double)s->neff_min);
+    }
 }
 
 /* The same as JSON fields (after a comma), and every accepted loop closure as
@@ -427,13 +432,15 @@ static void print_health_json(FILE *f, const rs_slam_t *slam, const rs_slam_stat
             "\"loop_residual_max_m\": %.6g, \"loop_chi2_max\": %.6g, \"low_score_nodes\": %u, \"scored_nodes\": %u, "
             "\"low_score_rate\": %.6g, \"odom_disagreements\": %u, \"odom_steps\": %u, \"odom_disagreement_rate\": %.6g, "
             "\"strained_loop_rate\": %.6g, \"loop_closures_consensus\": %u, \"disputed_loop_rate\": %.6g, "
+            "\"filter_updates\": %u, \"neff_collapses\": %u, \"neff_collapse_rate\": %.6g, \"neff_min\": %.6g, "
             "\"loop_closure_log\": [",
             health_name(s->health), s->health_flags, s->loop_closures_rejected, s->loop_closures_switched_off,
             s->loop_closures_strained, (double)s->loop_residual_rms_m, (double)s->loop_residual_max_m,
             (double)s->loop_chi2_max, s->low_score_nodes, s->scored_nodes, rate(s->low_score_nodes, s->scored_nodes),
             s->odom_disagreements, s->odom_steps, rate(s->odom_disagreements, s->odom_steps),
             rate(s->loop_closures_strained, s->loop_closures), s->loop_closures_consensus,
-            rate(s->loop_closures_rejected + s->loop_closures_switched_off, s->loop_closures + s->loop_closures_rejected));
+            rate(s->loop_closures_rejected + s->loop_closures_switched_off, s->loop_closures + s->loop_closures_rejected),
+            s->filter_updates, s->neff_collapses, rate(s->neff_collapses, s->filter_updates), (double)s->neff_min);
     uint32_t nl = rs_slam_num_loop_closures(slam);
     for (uint32_t i = 0; i < nl; ++i) {
         rs_loop_closure_t lc;

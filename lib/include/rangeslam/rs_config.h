@@ -159,6 +159,10 @@ typedef struct rs_health_config {
     float disputed_rate_suspect;  /* matches refused or switched off, per match that passed min_score */
     float disputed_rate_broken;
     uint32_t loop_count_suspect;  /* suspect also at this many strained closures, whatever the rate; 0 = off */
+    float neff_collapse;          /* RBPF: an update whose Neff / N falls below this is a collapse */
+    float neff_rate_suspect;      /* ... per filter update (at least 20) */
+    float neff_rate_broken;
+    float hector_low_score;       /* Hector: a scan whose mean occupancy at its matched points is below this is low-score */
 } rs_health_config_t;
 
 typedef struct rs_config {

@@ -69,6 +69,9 @@ typedef struct rs_slam_stats {
     uint32_t odom_disagreements;         /* ... where matching and odometry disagree beyond health.odom_chi2 */
     uint32_t loop_closures_consensus;    /* refused by the gate, then accepted by consensus (counted in
                                           * loop_closures, not in loop_closures_rejected) */
+    uint32_t filter_updates;             /* RBPF: filter updates (weighing and resampling) after the first scan */
+    uint32_t neff_collapses;             /* RBPF: ... whose Neff / N fell below health.neff_collapse */
+    float neff_min;                      /* RBPF: the smallest Neff of any update (particles before the first) */
     uint32_t health;                     /* rs_health_t */
     uint32_t health_flags;               /* RS_HEALTH_* bits: which evidence is past its suspect threshold */
 } rs_slam_stats_t;
@@ -83,6 +86,7 @@ typedef enum rs_health {
 #define RS_HEALTH_ODOMETRY 2u   /* ... matching disagrees with odometry too often */
 #define RS_HEALTH_LOOPS 4u      /* ... accepted closures strained after optimisation */
 #define RS_HEALTH_DISPUTED 8u   /* ... many matches refused by the gate or switched off */
+#define RS_HEALTH_PARTICLES 16u /* ... the RBPF's effective sample size collapsed too often */
 
 /* What happened to one scan. */
 typedef struct rs_scan_result {

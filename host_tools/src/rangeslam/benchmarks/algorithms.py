@@ -26,6 +26,7 @@ from ..native import shared_data
 from ..profiles.keys import ALGORITHMS
 from ..profiles.text import load_parameters
 from ..slam_runner import run_slam
+from . import ledger
 
 RADISH_PROFILE = Path(__file__).parents[1] / "data" / "profiles" / "radish-sick-lms.yaml"
 
@@ -144,6 +145,8 @@ class Row:
     chamfer_mean_m: float | None = None
     wall_thickness_m: float | None = None
     particles_collapsed: int | None = None  # RBPF: particles copied from the best for want of map tiles
+    health: str | None = None  # the run's map-health verdict (rs_run), ok / suspect / broken
+    health_flags: int | None = None
     error: str | None = None
 
 
@@ -206,6 +209,7 @@ def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: di
         row.arena_bytes, row.nodes = fig.get("arena_bytes"), fig.get("nodes")
         if algorithm == "rbpf":
             row.particles_collapsed = fig.get("particles_collapsed")
+        row.health, row.health_flags = fig.get("health"), fig.get("health_flags")
         with tempfile.TemporaryDirectory() as tmp:
             j = Path(tmp) / "traj.json"
             cli("eval-traj", "--traj", str(traj), "--ref", str(log), "--json", str(j))
@@ -213,6 +217,9 @@ def run_one(algorithm: str, dataset: str, log: Path, gt: Path | None, params: di
             row.ate_rmse_m = doc["slam"]["ate"]["rmse_m"]
             row.ate_max_m = doc["slam"]["ate"]["max_m"]
             row.odom_ate_rmse_m = doc["odometry"]["ate"]["rmse_m"]
+            base = "radish-sick-lms" if algorithm in ("graph", "rbpf") and dataset in RADISH else ""
+            ledger.record("bench-algorithms", dataset, algorithm,
+                          ledger.params_tag({**BASE_PARAMS[algorithm], **params}, base), row.ate_rmse_m, fig)
             if gt is not None:
                 e = Path(tmp) / "map.json"
                 cli("eval", "--map", str(pgm.with_suffix(".yaml")), "--gt", str(gt), "--json", str(e))
@@ -230,7 +237,7 @@ def fmt(v: float | None, spec: str) -> str:
 
 def table(rows: list[Row], with_params: bool = False) -> str:
     head = (f"{'algorithm':<8} {'dataset':<13} " + (f"{'parameter':<40} " if with_params else "") + f"{'wall s':>8} {'scans/s':>8} {'arena MB':>9} {'nodes':>6} "
-            f"{'ATE m':>7} {'max m':>7} {'odom m':>7} {'chamfer m':>9} {'wall m':>7}")
+            f"{'ATE m':>7} {'max m':>7} {'odom m':>7} {'chamfer m':>9} {'wall m':>7} {'health':>7}")
     lines = [head, "-" * len(head)]
     for r in rows:
         par = " ".join(f"{k}={v:g}" for k, v in sorted(r.params.items()))
@@ -238,7 +245,7 @@ def table(rows: list[Row], with_params: bool = False) -> str:
                      + f"{fmt(r.wall_time_s, '8.2f')} {fmt(r.scans_per_s, '8.1f')} "
                      f"{fmt(r.arena_bytes and r.arena_bytes / 1e6, '9.1f')} {fmt(r.nodes, '6d')} "
                      f"{fmt(r.ate_rmse_m, '7.3f')} {fmt(r.ate_max_m, '7.3f')} {fmt(r.odom_ate_rmse_m, '7.3f')} "
-                     f"{fmt(r.chamfer_mean_m, '9.4f')} {fmt(r.wall_thickness_m, '7.3f')}"
+                     f"{fmt(r.chamfer_mean_m, '9.4f')} {fmt(r.wall_thickness_m, '7.3f')} {r.health or '-':>7}"
                      + (f"  ERROR {r.error}" if r.error else ""))
     collapsed = [r for r in rows if r.particles_collapsed]
     if collapsed:

@@ -21,6 +21,7 @@ from ..commands.eval_traj import evaluate_files
 from ..evaluation import evaluate_maps
 from ..native import shared_data
 from ..slam_runner import run_slam
+from . import ledger
 
 WORLDS = ["small_house", "simple_rooms", "hospital_section", "cave"]
 SENSORS = {"lidar": [], "itof": ["--itof-fov", "80"]}
@@ -51,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"world": world, "sensor": sensor, "scans": run.figures["scans"],
                          "scans_per_s": run.figures["scans_per_s"], "chamfer_mean_m": ev.chamfer_mean_m,
                          "chamfer_median_m": ev.chamfer_median_m, "ate_m": traj["slam"]["ate"]["rmse_m"],
-                         "odometry_ate_m": traj.get("odometry", {}).get("ate", {}).get("rmse_m", float("nan"))})
+                         "odometry_ate_m": traj.get("odometry", {}).get("ate", {}).get("rmse_m", float("nan")),
+                         "health": run.figures.get("health")})
+            ledger.record("bench-baselines", f"{world}-{sensor}", "graph", "defaults", rows[-1]["ate_m"], run.figures)
     print(f"\ndefault profile on simulated logs ({args.duration:.0f} s each, seed {args.seed})")
     print(f"{'world':18} {'sensor':6} {'scans':>6} {'scans/s':>8} {'Chamfer mean cm':>15} {'median cm':>9} "
           f"{'ATE m':>7} {'odometry ATE m':>14}")

@@ -20,6 +20,7 @@ from ..native import shared_data
 from ..profiles.text import load_parameters
 from ..slam_runner import run_slam
 from ..trajectory import Trajectory, evaluate, load_trajectory, match
+from . import ledger
 
 LOGS = ["intel", "aces", "csail", "freiburg-079", "seattle"]
 # The profile of these logs' sensor and odometry (one profile for all five, not tuned per log).
@@ -68,15 +69,19 @@ def main(argv: list[str] | None = None) -> int:
                              params={**profile, "optimize_every_n_nodes": 0})
             local_ate, _ = ate(Path(tmp) / f"{name}-local.txt", log)
             f, lf = full.figures, local.figures
+            ledger.record("bench-core", name, "graph", "radish-sick-lms", slam_ate, f)
+            ledger.record("bench-core", name, "graph", "radish-sick-lms optimize_every_n_nodes=0", local_ate, lf)
             rows.append({"log": name, "scans": f["scans"], "nodes": f["nodes"], "loop_closures": f["loop_closures"],
                          "scans_per_s": f["scans_per_s"], "wall_s": f["wall_time_s"], "local_wall_s": lf["wall_time_s"],
                          "arena_bytes": f["arena_bytes"], "ate_m": slam_ate, "local_ate_m": local_ate,
-                         "odometry_ate_m": odo_ate})
+                         "odometry_ate_m": odo_ate, "health": f.get("health"), "local_health": lf.get("health")})
         intel = radish / "intel-noisy.log.gz"
         sized = None
         if intel.exists():
             sized = run_slam(intel, traj_out=Path(tmp) / "sized.txt", params={**profile, **INTEL_SIZED}).figures
             sized_ate, _ = ate(Path(tmp) / "sized.txt", intel)
+            ledger.record("bench-core", "intel", "graph", ledger.params_tag(INTEL_SIZED, "radish-sick-lms"), sized_ate,
+                          sized)
     print("\nrangeslam graph core on the Radish logs (median of %d runs, one thread)" % args.repeat)
     print(f"{'log':14} {'scans':>6} {'loops':>6} {'scans/s':>8} {'local share':>11} {'arena MiB':>9} "
           f"{'ATE m':>7} {'no-loop ATE':>11} {'odometry ATE':>12} {'ATE/odom':>8}")

@@ -27,6 +27,7 @@ from ..evaluation import EvalOptions, evaluate_maps
 from ..evaluation.transform import Transform2D
 from ..native import shared_data
 from ..slam_runner import run_slam
+from . import ledger
 
 
 @dataclass(frozen=True)
@@ -69,12 +70,14 @@ def score(case: Case, out: Path) -> dict[str, Any]:
     opts.map_rules.furniture_filter = False
     ev = evaluate_maps(out / "map.yaml", case.gt, opts)
     f = run.figures
+    ledger.record("bench-foreign", case.name, "graph", ledger.params_tag(case.params), traj["slam"]["ate"]["rmse_m"], f)
     return {"log": case.name, "setting": case.label, "scans": f["scans"], "refused": f["refused"],
             "odometry_only": f.get("scans_odometry_only", 0), "no_return": f.get("beams_no_return", 0),
             "declared_max_range_m": f.get("declared_max_range_m"),
             "ate_m": traj["slam"]["ate"]["rmse_m"],
             "odometry_ate_m": traj.get("odometry", {}).get("ate", {}).get("rmse_m", math.nan),
-            "chamfer_mean_m": ev.chamfer_mean_m, "chamfer_median_m": ev.chamfer_median_m}
+            "chamfer_mean_m": ev.chamfer_mean_m, "chamfer_median_m": ev.chamfer_median_m,
+            "health": f.get("health"), "health_flags": f.get("health_flags")}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -5,8 +5,9 @@ with long, sparse steps; see CANDIDATES) is run once on each shared Radish log a
 against the logs' corrected poses. Then, for each of the five folds, the candidate with the smallest
 *worst* ATE over the four training logs is chosen (what holds on every training log, not what is
 best on average) and its ATE on the held-out log is the fold's validation figure. The defaults and
-the shipped profile are scored beside. Results are cached per candidate and log (--cache), so a
-rerun only computes what is missing.
+the shipped profile are scored beside. Results (ATE and the run's health verdict) are cached per
+candidate and log (--cache), so a rerun only computes what is missing; an entry cached without its
+verdict (an older cache) is run again. Every run goes to the health ledger (ledger.py).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from ..commands.eval_traj import evaluate_files
 from ..native import shared_data
 from ..profiles.text import load_parameters
 from ..slam_runner import run_slam
+from . import ledger
 
 LOGS = ["intel", "aces", "csail", "freiburg-079", "seattle"]
 
@@ -51,10 +53,16 @@ def candidates() -> dict[str, dict[str, float]]:
     return out
 
 
-def _ate(log: Path, params: dict[str, float], tmp: Path) -> float:
+def _run(log: Path, params: dict[str, float], tmp: Path) -> dict[str, Any]:
+    """The cache entry of one run: its ATE and its health verdict."""
     traj = tmp / "traj.txt"
-    run_slam(log, traj_out=traj, params=params)
-    return float(evaluate_files(str(traj), str(log))["slam"]["ate"]["rmse_m"])
+    fig = run_slam(log, traj_out=traj, params=params).figures
+    ate = float(evaluate_files(str(traj), str(log))["slam"]["ate"]["rmse_m"])
+    return {"ate_m": ate, "health": fig["health"], "health_flags": int(fig["health_flags"])}
+
+
+def _complete(entry: Any) -> bool:
+    return isinstance(entry, dict) and {"ate_m", "health", "health_flags"} <= set(entry)
 
 
 def choose(table: dict[str, dict[str, float]], train: list[str]) -> str:
@@ -80,20 +88,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench-radish-loo: SKIPPED — shared Radish logs missing: {', '.join(missing)}")
         return 0
     cands = {"defaults": {}, "shipped radish-sick-lms": load_parameters("radish-sick-lms"), **candidates()}
-    cache: dict[str, dict[str, float]] = json.loads(args.cache.read_text()) if args.cache.exists() else {}
-    todo = [(c, n) for c in cands for n in LOGS if n not in cache.get(c, {})]
+    cache: dict[str, dict[str, Any]] = json.loads(args.cache.read_text()) if args.cache.exists() else {}
+    todo = [(c, n) for c in cands for n in LOGS if not _complete(cache.get(c, {}).get(n))]
 
-    def work(item: tuple[str, str]) -> tuple[str, str, float]:
+    def work(item: tuple[str, str]) -> tuple[str, str, dict[str, Any]]:
         c, n = item
         with tempfile.TemporaryDirectory() as tmp:
-            return c, n, _ate(logs[n], cands[c], Path(tmp))
+            return c, n, _run(logs[n], cands[c], Path(tmp))
 
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        for c, n, ate in tqdm(pool.map(work, todo), total=len(todo), desc="candidate x log", unit="run"):
-            cache.setdefault(c, {})[n] = ate
+        for c, n, entry in tqdm(pool.map(work, todo), total=len(todo), desc="candidate x log", unit="run"):
+            cache.setdefault(c, {})[n] = entry
             args.cache.parent.mkdir(parents=True, exist_ok=True)
             args.cache.write_text(json.dumps(cache, indent=1, sort_keys=True) + "\n")
-    table = {c: cache[c] for c in cands}
+    for c in cands:
+        for n in LOGS:
+            e = cache[c][n]
+            # the candidate's name is its tag: grid values in GRID's order (printed below the folds)
+            ledger.record("bench-radish-loo", n, "graph", c, e["ate_m"], health=e["health"],
+                          health_flags=e["health_flags"])
+    table = {c: {n: float(cache[c][n]["ate_m"]) for n in LOGS} for c in cands}
     folds = []
     for held in LOGS:
         train = [n for n in LOGS if n != held]
@@ -112,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     worst = max(f["validation_m"] for f in folds)
     print(f"\nworst held-out fold: {worst:.3f} m" + ("" if math.isfinite(worst) else " (a run failed)"))
     if args.json:
-        Path(args.json).write_text(json.dumps({"folds": folds, "table": table}, indent=1) + "\n")
+        health = {c: {n: cache[c][n]["health"] for n in LOGS} for c in cands}
+        Path(args.json).write_text(json.dumps({"folds": folds, "table": table, "health": health}, indent=1) + "\n")
     return 0
 
 
