@@ -214,8 +214,9 @@ static uint32_t grade(double rate, float suspect, float broken)
 
 /* The verdict from the run's own evidence. Rates over few samples are not evidence: the loop rate
  * is over at least 10 closures, the others over at least 20 nodes. */
-static void health_verdict(const rs_health_config_t *h, rs_slam_stats_t *st)
+static void health_verdict(const rs_config_t *cfg, rs_slam_stats_t *st)
 {
+    const rs_health_config_t *h = &cfg->health;
     uint32_t closures = st->loop_closures > 10u ? st->loop_closures : 10u;
     double loops = (double)st->loop_closures_strained / closures;
     double low = st->scored_nodes >= 20u ? (double)st->low_score_nodes / st->scored_nodes : 0.0;
@@ -233,11 +234,17 @@ static void health_verdict(const rs_health_config_t *h, rs_slam_stats_t *st)
     /* RBPF: updates whose effective sample size collapsed (one hypothesis left), over at least 20. */
     double neff = st->filter_updates >= 20u ? (double)st->neff_collapses / st->filter_updates : 0.0;
     uint32_t gp = grade(neff, h->neff_rate_suspect, h->neff_rate_broken);
+    /* The graph without global optimisation neither searches for loop closures nor checks any: its
+     * local matching drifts unseen (no step disagrees with odometry beyond the noise model, and no
+     * match looks bad, while the trajectory bends away), so past 20 nodes the map is unchecked. */
+    uint32_t gu = cfg->algorithm == RS_ALGORITHM_GRAPH && cfg->optimization.optimize_every_n_nodes == 0u &&
+                  st->nodes >= 20u;
     st->health_flags = (gs ? RS_HEALTH_LOW_SCORE : 0u) | (go ? RS_HEALTH_ODOMETRY : 0u) | (gl ? RS_HEALTH_LOOPS : 0u) |
-                       (gd ? RS_HEALTH_DISPUTED : 0u) | (gp ? RS_HEALTH_PARTICLES : 0u);
+                       (gd ? RS_HEALTH_DISPUTED : 0u) | (gp ? RS_HEALTH_PARTICLES : 0u) | (gu ? RS_HEALTH_UNCHECKED : 0u);
     uint32_t worst = gl > gs ? gl : gs;
     if (go > worst) worst = go;
     if (gp > worst) worst = gp;
+    if (gu > worst) worst = gu;
     st->health = worst > gd ? worst : gd;
 }
 
@@ -263,7 +270,7 @@ void rs_slam_get_stats(const rs_slam_t *s, rs_slam_stats_t *st)
     case RS_ALGORITHM_HECTOR: rs_hector_fill_stats(s->fe.hector, st); break;
     default: rs_rbpf_fill_stats(s->fe.rbpf, st); break;
     }
-    health_verdict(&s->cfg.health, st);
+    health_verdict(&s->cfg, st);
 }
 
 rs_pose2_t rs_slam_current_pose(const rs_slam_t *s) { return s->current_pose; }

@@ -8,6 +8,7 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "internal/frontend.h"
@@ -134,6 +135,55 @@ static inline double fe_odom_max_error(const fe_frame_t *frames, uint32_t n)
         if (e > worst) worst = e;
     }
     return worst;
+}
+
+/* Wheel slip: from every `every`-th frame on (k > 0), the odometry is offset by one more `slip`
+ * (robot frame of the slip), so the step into that frame is wrong by it and the others are not. */
+static inline void fe_add_odom_slips(fe_frame_t *frames, uint32_t n, uint32_t every, rs_pose2_t slip)
+{
+    rs_pose2_t total = rs_pose_identity();
+    for (uint32_t k = 1; k < n; ++k) {
+        if (k % every == 0u) total = rs_pose_compose(total, slip);
+        rs_pose2_t rel = rs_pose_between(frames[0].odom, frames[k].odom);
+        frames[k].odom = rs_pose_compose(frames[0].odom, rs_pose_compose(total, rel));
+    }
+}
+
+/* A scanner that lies: from frame `from` on, every scan is mirrored left to right. */
+static inline void fe_mirror_scans(fe_frame_t *frames, uint32_t n, uint32_t from)
+{
+    for (uint32_t k = from; k < n; ++k) {
+        for (uint32_t b = 0; b < frames[k].num_points; ++b) frames[k].points[b].y_m = -frames[k].points[b].y_m;
+    }
+}
+
+/* Runs frames [0, n) through the whole pipeline (rs_slam: range filter, front-end, verdict) as
+ * scans with per-beam angles, and FILLS *st with the final stats. Returns the arena (the caller frees it). */
+static inline void *fe_slam_run(const rs_config_t *cfg, const fe_frame_t *frames, uint32_t n, rs_slam_stats_t *st)
+{
+    size_t need = rs_slam_mem_required(cfg);
+    if (need == 0) return NULL;
+    void *buf = aligned_alloc(RS_ARENA_ALIGN, (need + RS_ARENA_ALIGN - 1) / RS_ARENA_ALIGN * RS_ARENA_ALIGN);
+    rs_slam_t *slam = NULL;
+    if (buf == NULL || rs_slam_init(&slam, cfg, buf, need) != RS_OK) return buf;
+    static float range[FE_BEAMS], angle[FE_BEAMS];
+    for (uint32_t k = 0; k < n; ++k) {
+        const fe_frame_t *f = &frames[k];
+        for (uint32_t b = 0; b < f->num_points; ++b) {
+            range[b] = hypotf(f->points[b].x_m, f->points[b].y_m);
+            angle[b] = atan2f(f->points[b].y_m, f->points[b].x_m);
+        }
+        rs_scan_t scan;
+        memset(&scan, 0, sizeof scan);
+        scan.stamp_us = f->stamp_us;
+        scan.num_beams = f->num_points;
+        scan.range_m = range;
+        scan.angle_rad = angle;
+        (void)rs_slam_add_scan(slam, &scan, &f->odom, NULL);
+    }
+    (void)rs_slam_finish(slam);
+    rs_slam_get_stats(slam, st);
+    return buf;
 }
 
 #endif

@@ -289,6 +289,61 @@ static void test_hector_updates_map_only_after_threshold_motion(void **state)
     run_close(&r);
 }
 
+/* The map-health verdict from Hector's own evidence (rs_slam_get_stats): a clean run is ok; odometry
+ * that slips (the matcher corrects it, so the two disagree; or it cannot, and the scans stop fitting),
+ * or a scanner that mirrors its scans, turns it bad; the same input gives the same stats. */
+static rs_health_t hector_verdict(rs_slam_stats_t *st)
+{
+    rs_config_t cfg = test_config();
+    memset(st, 0, sizeof *st);
+    void *buf = fe_slam_run(&cfg, g_frames, LOOP_FRAMES, st);
+    assert_non_null(buf);
+    free(buf);
+    assert_int_equal(st->nodes, LOOP_FRAMES);
+    return (rs_health_t)st->health;
+}
+
+static void test_hector_health_ok_on_a_clean_run(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.05, 1, 0.03);
+    rs_slam_stats_t st, again;
+    assert_int_equal(hector_verdict(&st), RS_HEALTH_OK);
+    assert_int_equal(st.health_flags, 0);
+    assert_true(st.scored_nodes == LOOP_FRAMES - 1u);
+    assert_true(st.odom_steps >= 20u); /* enough steps for the rate to count */
+    assert_int_equal(hector_verdict(&again), RS_HEALTH_OK);
+    assert_memory_equal(&st, &again, sizeof st);
+}
+
+static void test_hector_health_flags_slipping_odometry(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.05, 1, 0.03);
+    const rs_pose2_t slip = {0.1, 0.05, 0.08}; /* chi^2 14 in the default odometry weights */
+    fe_add_odom_slips(g_frames, LOOP_FRAMES, 8u, slip);
+    rs_slam_stats_t st;
+    assert_int_not_equal(hector_verdict(&st), RS_HEALTH_OK);
+    assert_true(st.health_flags & RS_HEALTH_ODOMETRY);
+    /* Slips beyond the matcher's reach: Hector follows the odometry, and the scans no longer fit
+     * the map they smear. */
+    fe_make_run(g_frames, LOOP_FRAMES, 0.05, 1, 0.03);
+    const rs_pose2_t big = {0.3, 0.2, 0.12};
+    fe_add_odom_slips(g_frames, LOOP_FRAMES, 8u, big);
+    assert_int_equal(hector_verdict(&st), RS_HEALTH_BROKEN);
+    assert_true(st.health_flags & RS_HEALTH_LOW_SCORE);
+}
+
+static void test_hector_health_flags_a_mirrored_scanner(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.05, 1, 0.03);
+    fe_mirror_scans(g_frames, LOOP_FRAMES, LOOP_FRAMES / 3u);
+    rs_slam_stats_t st;
+    assert_int_not_equal(hector_verdict(&st), RS_HEALTH_OK);
+    assert_true(st.health_flags & (RS_HEALTH_LOW_SCORE | RS_HEALTH_ODOMETRY));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -300,6 +355,9 @@ int main(void)
         cmocka_unit_test(test_hector_refuses_time_going_backwards_and_keeps_state),
         cmocka_unit_test(test_hector_refuses_scans_when_node_pool_full),
         cmocka_unit_test(test_hector_updates_map_only_after_threshold_motion),
+        cmocka_unit_test(test_hector_health_ok_on_a_clean_run),
+        cmocka_unit_test(test_hector_health_flags_slipping_odometry),
+        cmocka_unit_test(test_hector_health_flags_a_mirrored_scanner),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -610,6 +610,62 @@ static void test_rbpf_stale_odometry_scan_follows_the_wide_match(void **state)
     run_close(&r);
 }
 
+/* The map-health verdict from the RBPF's own evidence (rs_slam_get_stats): a clean run is ok, with
+ * every update counted and no collapse; slipping odometry (the pre-search corrects it, so the tracked
+ * pose and the odometry disagree) or a mirrored scanner turns it bad; seeded input gives the same stats. */
+static rs_health_t rbpf_verdict(const rs_config_t *cfg, rs_slam_stats_t *st)
+{
+    memset(st, 0, sizeof *st);
+    void *buf = fe_slam_run(cfg, g_frames, LOOP_FRAMES, st);
+    assert_non_null(buf);
+    free(buf);
+    assert_true(st->nodes > 20u);
+    return (rs_health_t)st->health;
+}
+
+static void test_rbpf_health_ok_on_a_clean_run(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    rs_config_t cfg = test_config(10, 3);
+    rs_slam_stats_t st, again;
+    assert_int_equal(rbpf_verdict(&cfg, &st), RS_HEALTH_OK);
+    assert_int_equal(st.health_flags, 0);
+    assert_int_equal(st.filter_updates, st.nodes - 1u);
+    assert_int_equal(st.scored_nodes, st.filter_updates);
+    assert_int_equal(st.neff_collapses, 0);
+    assert_true(st.odom_steps >= 20u);
+    assert_int_equal(rbpf_verdict(&cfg, &again), RS_HEALTH_OK);
+    assert_memory_equal(&st, &again, sizeof st);
+    /* The collapse rule is wired: at a threshold of every particle, each update collapses. */
+    cfg.health.neff_collapse = 1.0f;
+    assert_int_equal(rbpf_verdict(&cfg, &again), RS_HEALTH_BROKEN);
+    assert_int_equal(again.health_flags, RS_HEALTH_PARTICLES);
+}
+
+static void test_rbpf_health_flags_slipping_odometry(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    const rs_pose2_t slip = {0.25, 0.15, 0.1}; /* chi^2 28 in the default odometry weights */
+    fe_add_odom_slips(g_frames, LOOP_FRAMES, 5u, slip);
+    rs_config_t cfg = test_config(10, 3);
+    rs_slam_stats_t st;
+    assert_int_not_equal(rbpf_verdict(&cfg, &st), RS_HEALTH_OK);
+    assert_true(st.health_flags & RS_HEALTH_ODOMETRY);
+}
+
+static void test_rbpf_health_flags_a_mirrored_scanner(void **state)
+{
+    (void)state;
+    fe_make_run(g_frames, LOOP_FRAMES, 0.1, 1, 0.03);
+    fe_mirror_scans(g_frames, LOOP_FRAMES, LOOP_FRAMES / 3u);
+    rs_config_t cfg = test_config(10, 3);
+    rs_slam_stats_t st;
+    assert_int_not_equal(rbpf_verdict(&cfg, &st), RS_HEALTH_OK);
+    assert_true(st.health_flags & (RS_HEALTH_LOW_SCORE | RS_HEALTH_ODOMETRY));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -626,6 +682,9 @@ int main(void)
         cmocka_unit_test(test_rbpf_refuses_updates_when_node_pool_full),
         cmocka_unit_test(test_rbpf_pre_search_absorbs_large_odometry_errors),
         cmocka_unit_test(test_rbpf_stale_odometry_scan_follows_the_wide_match),
+        cmocka_unit_test(test_rbpf_health_ok_on_a_clean_run),
+        cmocka_unit_test(test_rbpf_health_flags_slipping_odometry),
+        cmocka_unit_test(test_rbpf_health_flags_a_mirrored_scanner),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

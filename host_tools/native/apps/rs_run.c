@@ -409,11 +409,12 @@ static void print_health(const rs_slam_stats_t *s)
            "after optimisation\n", s->loop_closures_rejected, s->loop_closures_consensus, s->loop_closures_switched_off);
     printf("loop residuals rms %.3f m, max %.3f m, max chi2 %.1f; %u strained\n", (double)s->loop_residual_rms_m,
            (double)s->loop_residual_max_m, (double)s->loop_chi2_max, s->loop_closures_strained);
-    printf("health         %s%s%s%s%s (low-score matches %u/%u, odometry disagreements %u/%u)\n",
+    printf("health         %s%s%s%s%s%s (low-score matches %u/%u, odometry disagreements %u/%u)\n",
            health_name(s->health), (s->health_flags & RS_HEALTH_LOOPS) ? " [strained loop closures]" : "",
            (s->health_flags & RS_HEALTH_LOW_SCORE) ? " [low-score matches]" : "",
            (s->health_flags & RS_HEALTH_ODOMETRY) ? " [odometry disagrees]" : "",
-           (s->health_flags & RS_HEALTH_DISPUTED) ? " [closures disputed]" : "", s->low_score_nodes, s->scored_nodes,
+           (s->health_flags & RS_HEALTH_DISPUTED) ? " [closures disputed]" : "",
+           (s->health_flags & RS_HEALTH_UNCHECKED) ? " [no loop closure: unchecked]" : "", s->low_score_nodes, s->scored_nodes,
            s->odom_disagreements, s->odom_steps);
     if (s->filter_updates > 0u) {
         printf("particles      %s%u of %u updates with a collapsed effective sample size (smallest %.2f)\n",

@@ -87,6 +87,7 @@ typedef enum rs_health {
 #define RS_HEALTH_LOOPS 4u      /* ... accepted closures strained after optimisation */
 #define RS_HEALTH_DISPUTED 8u   /* ... many matches refused by the gate or switched off */
 #define RS_HEALTH_PARTICLES 16u /* ... the RBPF's effective sample size collapsed too often */
+#define RS_HEALTH_UNCHECKED 32u /* ... the graph ran without global optimisation: nothing checked it (suspect) */
 
 /* What happened to one scan. */
 typedef struct rs_scan_result {

@@ -15,16 +15,17 @@ import json
 import math
 import os
 import sys
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 ENV = "RANGESLAM_HEALTH_LEDGER"
 VERDICTS = ("ok", "suspect", "broken")
 GOOD_M = 0.10  # at most this ATE: the verdict must be ok
 BAD_M = 0.50   # above this ATE: the verdict must not be ok
 CLASSES = ("<= 0.10 m", "0.10-0.50 m", "> 0.50 m")
-FLAG_NAMES = {1: "low-score", 2: "odometry", 4: "strained-loops", 8: "disputed-loops", 16: "particles"}
+FLAG_NAMES = {1: "low-score", 2: "odometry", 4: "strained-loops", 8: "disputed-loops", 16: "particles", 32: "unchecked"}
 
 
 @dataclass(frozen=True)
