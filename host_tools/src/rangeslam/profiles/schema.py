@@ -224,6 +224,14 @@ KEYS: tuple[Key, ...] = (
         "health: broken above this fraction of matches refused by the gate or switched off"),
     Key(141, "health.loop_count_suspect", "u32", 0, 1000000, 5,
         "health: suspect at this many strained loop closures whatever their rate, 0 = off"),
+    Key(142, "health.neff_collapse", "f32", 0, 1, 0.10000000000000001,
+        "health (RBPF): a filter update whose effective sample size falls below this fraction of the particles is a collapse"),
+    Key(143, "health.neff_rate_suspect", "f32", 0, 1, 0.050000000000000003,
+        "health (RBPF): suspect above this fraction of collapsed updates"),
+    Key(144, "health.neff_rate_broken", "f32", 0, 1, 0.20000000000000001,
+        "health (RBPF): broken above this fraction of collapsed updates"),
+    Key(145, "health.hector_low_score", "f32", 0, 1, 0.5,
+        "health (Hector): a scan whose mean occupancy at its matched points is below this counts as low-score (0.5 = unknown: the points lie where the map has seen free space)"),
 )
 
 SENSORS: dict[str, int] = {
