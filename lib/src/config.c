@@ -118,6 +118,10 @@ static const rs_config_key_t k_keys[] = {
     F32(150, "pruning.redundant_distance", pruning.redundant_distance_m, 0.0, 100.0, 0.5, "a node is redundant when an earlier node lies this close, 0 = never retire nodes (m)"),
     F32(151, "pruning.redundant_angle", pruning.redundant_angle_rad, 0.0, 3.15, 0.5, "... and heading within this (rad)"),
     F32(152, "pruning.start_fill", pruning.start_fill, 0.0, 1.0, 0.5, "redundant nodes are retired once nodes, stored points or constraints fill this fraction of their capacity, 0 = from the start"),
+    F32(160, "health.neff_collapse", health.neff_collapse, 0.0, 1.0, 0.1, "health (RBPF): a filter update whose effective sample size falls below this fraction of the particles is a collapse"),
+    F32(161, "health.neff_rate_suspect", health.neff_rate_suspect, 0.0, 1.0, 0.05, "health (RBPF): suspect above this fraction of collapsed updates"),
+    F32(162, "health.neff_rate_broken", health.neff_rate_broken, 0.0, 1.0, 0.2, "health (RBPF): broken above this fraction of collapsed updates"),
+    F32(163, "health.hector_low_score", health.hector_low_score, 0.0, 1.0, 0.5, "health (Hector): a scan whose mean occupancy at its matched points is below this counts as low-score (0.5 = unknown: the points lie where the map has seen free space)"),
 };
 
 #define NUM_KEYS ((uint32_t)(sizeof(k_keys) / sizeof(k_keys[0])))

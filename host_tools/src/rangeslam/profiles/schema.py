@@ -236,6 +236,14 @@ KEYS: tuple[Key, ...] = (
         "... and heading within this (rad)"),
     Key(152, "pruning.start_fill", "f32", 0, 1, 0.5,
         "redundant nodes are retired once nodes, stored points or constraints fill this fraction of their capacity, 0 = from the start"),
+    Key(160, "health.neff_collapse", "f32", 0, 1, 0.10000000000000001,
+        "health (RBPF): a filter update whose effective sample size falls below this fraction of the particles is a collapse"),
+    Key(161, "health.neff_rate_suspect", "f32", 0, 1, 0.050000000000000003,
+        "health (RBPF): suspect above this fraction of collapsed updates"),
+    Key(162, "health.neff_rate_broken", "f32", 0, 1, 0.20000000000000001,
+        "health (RBPF): broken above this fraction of collapsed updates"),
+    Key(163, "health.hector_low_score", "f32", 0, 1, 0.5,
+        "health (Hector): a scan whose mean occupancy at its matched points is below this counts as low-score (0.5 = unknown: the points lie where the map has seen free space)"),
 )
 
 SENSORS: dict[str, int] = {
