@@ -954,6 +954,21 @@ static void compact_after_retiring(rs_graph_t *g, uint32_t k)
     }
 }
 
+/* Edges a (k-1 -> k) and b (k -> k+1) of one kind become a: k-1 -> k+1 measuring z, with their
+ * information composed (b's translation `step` the lever); b dies. */
+static void merge_consecutive(rs_graph_t *g, uint32_t a, uint32_t b, uint32_t k, rs_pose2_t z, rs_pose2_t step)
+{
+    rs_pg_edge_t *ea = &g->edges[a];
+    double t, r;
+    compose_info(ea->info[0], ea->info[5], g->edges[b].info[0], g->edges[b].info[5], hypot(step.x_m, step.y_m), &t, &r);
+    ea->to = k + 1u;
+    ea->dx_m = z.x_m;
+    ea->dy_m = z.y_m;
+    ea->dyaw_rad = z.yaw_rad;
+    set_info(ea, t, r);
+    g->edge_remap[b] = EDGE_DEAD;
+}
+
 /* Retires node k (0 < k < num_nodes - 1) in favour of earlier node q; reports it in *res. */
 static void retire_node(rs_graph_t *g, uint32_t k, uint32_t q, rs_scan_result_t *res)
 {
@@ -976,29 +991,11 @@ static void retire_node(rs_graph_t *g, uint32_t k, uint32_t q, rs_scan_result_t 
     /* Local SLAM: one edge k-1 -> k+1, the local poses' own relation. */
     const rs_pose2_t step = rs_pose_between(nk->local_pose, nb->local_pose);
     const double step_t = g->edges[lb].info[0], step_r = g->edges[lb].info[5];
-    rs_pg_edge_t *ea = &g->edges[la];
-    double t, r;
-    compose_info(ea->info[0], ea->info[5], step_t, step_r, hypot(step.x_m, step.y_m), &t, &r);
-    rs_pose2_t z = rs_pose_between(na->local_pose, nb->local_pose);
-    ea->to = k + 1u;
-    ea->dx_m = z.x_m;
-    ea->dy_m = z.y_m;
-    ea->dyaw_rad = z.yaw_rad;
-    set_info(ea, t, r);
-    g->edge_remap[lb] = EDGE_DEAD;
+    merge_consecutive(g, (uint32_t)la, (uint32_t)lb, k, rs_pose_between(na->local_pose, nb->local_pose), step);
     /* Odometry the same, when both steps have it. */
     if (oa >= 0 && ob >= 0) {
-        rs_pg_edge_t *eo = &g->edges[oa];
-        const rs_pose2_t ostep = rs_pose_between(nk->odom, nb->odom);
-        compose_info(eo->info[0], eo->info[5], g->edges[ob].info[0], g->edges[ob].info[5],
-                     hypot(ostep.x_m, ostep.y_m), &t, &r);
-        z = rs_pose_between(na->odom, nb->odom);
-        eo->to = k + 1u;
-        eo->dx_m = z.x_m;
-        eo->dy_m = z.y_m;
-        eo->dyaw_rad = z.yaw_rad;
-        set_info(eo, t, r);
-        g->edge_remap[ob] = EDGE_DEAD;
+        merge_consecutive(g, (uint32_t)oa, (uint32_t)ob, k, rs_pose_between(na->odom, nb->odom),
+                          rs_pose_between(nk->odom, nb->odom));
     } else {
         if (oa >= 0) g->edge_remap[oa] = EDGE_DEAD;
         if (ob >= 0) g->edge_remap[ob] = EDGE_DEAD;
