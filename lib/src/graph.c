@@ -338,6 +338,25 @@ static void start_submap(rs_graph_t *g, int32_t slot, rs_pose2_t local_pose)
 /* ---------------------------------------------------------------------------------------------
  * Constraints */
 
+/* Diagonal information: t on x and y, r on yaw, as every edge here. */
+static void set_info(rs_pg_edge_t *e, double t, double r)
+{
+    memset(e->info, 0, sizeof e->info);
+    e->info[0] = t;
+    e->info[3] = t;
+    e->info[5] = r;
+}
+
+/* Puts edge k at the head of both its nodes' adjacency lists (entry 2k + end). */
+static void link_edge(rs_graph_t *g, uint32_t k)
+{
+    const rs_pg_edge_t *e = &g->edges[k];
+    g->adj_next[2u * k] = g->adj_head[e->from];
+    g->adj_head[e->from] = 2u * k;
+    g->adj_next[2u * k + 1u] = g->adj_head[e->to];
+    g->adj_head[e->to] = 2u * k + 1u;
+}
+
 static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, double wt, double wr,
                      edge_kind_t kind)
 {
@@ -349,17 +368,10 @@ static void add_edge(rs_graph_t *g, uint32_t from, uint32_t to, rs_pose2_t z, do
     e->dx_m = z.x_m;
     e->dy_m = z.y_m;
     e->dyaw_rad = z.yaw_rad;
-    memset(e->info, 0, sizeof e->info);
-    e->info[0] = wt;
-    e->info[3] = wt;
-    e->info[5] = wr;
+    set_info(e, wt, wr);
     e->robust = robust;
     g->edge_kind[g->num_edges] = (uint8_t)kind;
-    const uint32_t k = g->num_edges;
-    g->adj_next[2u * k] = g->adj_head[from];
-    g->adj_head[from] = 2u * k;
-    g->adj_next[2u * k + 1u] = g->adj_head[to];
-    g->adj_head[to] = 2u * k + 1u;
+    link_edge(g, g->num_edges);
     g->num_edges++;
 }
 
@@ -749,8 +761,7 @@ static uint32_t update_switches(rs_graph_t *g)
         if (want == lr->active) continue;
         lr->active = want;
         rs_pg_edge_t *e = &g->edges[lr->edge];
-        e->info[0] = e->info[3] = want ? lr->info_t : 0.0;
-        e->info[5] = want ? lr->info_r : 0.0;
+        set_info(e, want ? lr->info_t : 0.0, want ? lr->info_r : 0.0);
         changed++;
     }
     return changed;
@@ -834,14 +845,6 @@ static void compose_info(double at, double ar, double bt, double br, double leve
     }
     *out_t = 1.0 / (1.0 / at + 1.0 / bt + lever_m * lever_m / ar);
     *out_r = 1.0 / (1.0 / ar + 1.0 / br);
-}
-
-static void set_info(rs_pg_edge_t *e, double t, double r)
-{
-    memset(e->info, 0, sizeof e->info);
-    e->info[0] = t;
-    e->info[3] = t;
-    e->info[5] = r;
 }
 
 static loop_rec_t *loop_of_edge(rs_graph_t *g, uint32_t edge)
@@ -945,13 +948,7 @@ static void compact_after_retiring(rs_graph_t *g, uint32_t k)
         g->pending[pw++] = p;
     }
     g->num_pending = pw;
-    for (uint32_t e = 0; e < g->num_edges; ++e) {
-        const rs_pg_edge_t *ed = &g->edges[e];
-        g->adj_next[2u * e] = g->adj_head[ed->from];
-        g->adj_head[ed->from] = 2u * e;
-        g->adj_next[2u * e + 1u] = g->adj_head[ed->to];
-        g->adj_head[ed->to] = 2u * e + 1u;
-    }
+    for (uint32_t e = 0; e < g->num_edges; ++e) link_edge(g, e);
 }
 
 /* Edges a (k-1 -> k) and b (k -> k+1) of one kind become a: k-1 -> k+1 measuring z, with their
